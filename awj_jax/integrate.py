@@ -1,0 +1,157 @@
+"""Leap-frog time integration (seed s2.6) and time-step control.
+
+Kick-drift-kick form of the leap-frog scheme: with rates a^n known at t^n,
+
+  v^{n+1/2}   = v^n   + dt/2 a^n          (also rho, e)
+  x^{n+1}     = x^n   + dt   v^{n+1/2}
+  v*          = v^{n+1/2} + dt/2 a^n      (also rho, e: the seed's "advance half
+                                          a step at the start" so that they match x^{n+1})
+  a^{n+1}     = rates(x^{n+1}, v*, rho*, e*)
+  v^{n+1}     = v^{n+1/2} + dt/2 a^{n+1}  (also rho, e)
+
+One rate evaluation per step, second order in dt (the energy test checks
+the order). The next step size comes from
+
+  dt = min( cfl h / max_i (c_i + |v_i|),  force_factor sqrt(h / max_i |a_i|),
+            0.125 h^2 min_i rho_i / mu_i  [if viscous] )
+
+and is carried in the state. All functions are pure and work under
+``jax.vmap`` (leading batch axis) and ``jax.grad``.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from awj_jax.physics import fluid
+from awj_jax.pytree import replace
+from awj_jax.state import SimState
+
+
+def compute_rates(model, materials, parts, idx):
+    """Sum of all physical terms the model compiles. Returns (Rates, Particles)."""
+    return fluid.rates(model, materials, parts, idx)
+
+
+def stable_dt(model, materials, parts, rates):
+    """Adaptive time step [s] from the CFL, force and viscous criteria."""
+    if model.fixed_dt is not None:
+        return jnp.asarray(model.fixed_dt, dtype=parts.rho.dtype)
+    moving = parts.moving
+    h = model.h
+    speed = parts.c + jnp.linalg.norm(parts.v, axis=-1)
+    vmax = jnp.max(jnp.where(moving, speed, 0.0))
+    amax = jnp.max(jnp.where(moving, jnp.linalg.norm(rates.dv, axis=-1), 0.0))
+    big = jnp.asarray(jnp.finfo(parts.rho.dtype).max / 4, parts.rho.dtype)
+    dt = jnp.where(vmax > 0.0, model.cfl * h / jnp.where(vmax > 0, vmax, 1.0), big)
+    dt = jnp.minimum(dt, jnp.where(amax > 0.0, model.force_factor * jnp.sqrt(h / jnp.where(amax > 0, amax, 1.0)), big))
+    if model.viscosity:
+        mu = materials.viscosity[parts.mat]
+        nu = jnp.where(moving & (mu > 0.0), mu / parts.rho, 0.0)
+        numax = jnp.max(nu)
+        dt = jnp.minimum(dt, jnp.where(numax > 0.0, 0.125 * h * h / jnp.where(numax > 0, numax, 1.0), big))
+    return dt
+
+
+def _kick(parts, rates, half_dt):
+    m = parts.moving
+    return replace(
+        parts,
+        v=jnp.where(m[:, None], parts.v + half_dt * rates.dv, parts.v),
+        rho=jnp.where(m, parts.rho + half_dt * rates.drho, parts.rho),
+        e=jnp.where(m, parts.e + half_dt * rates.de, parts.e),
+    )
+
+
+def init_state(model, materials, parts, nbrs) -> SimState:
+    """State at t = 0 with rates and the first dt evaluated."""
+    r, parts = compute_rates(model, materials, parts, nbrs.idx)
+    dtype = parts.rho.dtype
+    return SimState(
+        particles=parts,
+        rates=r,
+        time=jnp.zeros((), dtype),
+        dt=stable_dt(model, materials, parts, r),
+        step=jnp.zeros((), jnp.int32),
+    )
+
+
+def step(model, materials, state: SimState, nbrs):
+    """Advance one leap-frog step. Returns (SimState, NeighborList)."""
+    dt = state.dt
+    parts = _kick(state.particles, state.rates, 0.5 * dt)
+    m = parts.moving
+    x = jnp.where(m[:, None], parts.x + dt * parts.v, parts.x)
+    if state.rates.shift is not None:
+        x = x + state.rates.shift
+    x = model.domain.wrap(x)
+    # Outflow: a particle leaving the box along a non-periodic axis stops
+    # interacting; it keeps its mass, and its slot, for the bookkeeping.
+    active = parts.active & ~(m & model.domain.outside(x))
+    half = replace(parts, x=x, active=active)
+    nbrs = model.search.update(x, nbrs)
+    # Seed s2.6: advance rho, v, e half a step with the old rates so that they
+    # are consistent with the new positions when the new rates are evaluated.
+    predicted = _kick(half, state.rates, 0.5 * dt)
+    rates, predicted = compute_rates(model, materials, predicted, nbrs.idx)
+    wall = half.wall
+    parts = _kick(replace(half, rho=jnp.where(wall, predicted.rho, half.rho)), rates, 0.5 * dt)
+    if model.summation_density:
+        # density (hence p, c) is a function of the new positions only
+        parts = replace(parts, rho=predicted.rho, p=predicted.p, c=predicted.c)
+    else:
+        p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
+        parts = replace(parts, p=jnp.where(wall, predicted.p, p), c=c)
+    new = SimState(
+        particles=parts,
+        rates=rates,
+        time=state.time + dt,
+        dt=stable_dt(model, materials, parts, rates),
+        step=state.step + 1,
+    )
+    return new, nbrs
+
+
+def diagnostics(state: SimState):
+    """Scalar diagnostics of a state (dict of () arrays).
+
+    kinetic  sum 1/2 m |v|^2 over moving particles [J/m]
+    internal sum m e over moving particles [J/m]
+    px, py   total momentum of moving particles [kg m/s per m]
+    p_max    maximum pressure over active particles [Pa]
+    n_active number of active particles
+    """
+    p = state.particles
+    m = jnp.where(p.moving, p.mass, 0.0)
+    return {
+        "time": state.time,
+        "dt": state.dt,
+        "kinetic": 0.5 * jnp.sum(m * jnp.sum(p.v * p.v, axis=-1)),
+        "internal": jnp.sum(m * p.e),
+        "px": jnp.sum(m * p.v[:, 0]),
+        "py": jnp.sum(m * p.v[:, 1]),
+        "p_max": jnp.max(jnp.where(p.active, p.p, -jnp.inf)),
+        "n_active": jnp.sum(p.active.astype(jnp.int32)),
+    }
+
+
+def scan_steps(model, materials, state, nbrs, n_steps: int, checkpoint: bool = False):
+    """``n_steps`` leap-frog steps in one ``lax.scan``.
+
+    Returns (state, nbrs, diags) where diags maps names to arrays (n_steps,).
+    With ``checkpoint=True`` each step is rematerialised in the backward pass
+    (memory O(n_steps * state) instead of O(n_steps * intermediates)).
+    """
+
+    def body(carry, _):
+        s, nb = carry
+        s, nb = step(model, materials, s, nb)
+        return (s, nb), diagnostics(s)
+
+    if checkpoint:
+        body = jax.checkpoint(body)
+    (state, nbrs), diags = jax.lax.scan(body, (state, nbrs), None, length=n_steps)
+    return state, nbrs, diags
+
+

@@ -1,0 +1,365 @@
+"""HDF5 run output with an XDMF 3 sidecar (ParaView) and a reader.
+
+File layout (SI units throughout)::
+
+    /                  attr format_version (int)
+    /scene             attr 'toml' (str): the scene TOML text, verbatim
+    /meta              attrs: free key -> scalar/str metadata
+    /units             attrs: field name -> unit string (also a 'units' attr on each dataset of that name)
+    /snapshots/NNNNNN  one group per snapshot (step zero-padded to 6+ digits), attrs step (int), time (float, s),
+                       one dataset per field with shape (N,) or (N, ...): 'x' (N, 2) [m], 'v' (N, 2) [m/s],
+                       'rho' (N,) [kg/m^3], 'p' (N,) [Pa], 'e' (N,) [J/kg], 'mat' (N,) int, 'active' (N,) bool
+    /diagnostics       one resizable 1-D dataset per diagnostic ('time', 'dt', 'kinetic', ...)
+    /tables/<name>     equal-length 1-D datasets (e.g. kerf metrics)
+
+Booleans are stored as uint8 (attr bool=1, turned back into bool by the reader). For ParaView, 2-component
+fields get a zero-padded 3-component companion dataset '<name>_xyz' ('xyz' for the positions 'x'), marked
+with attr derived_from; the reader hides those. The sidecar ``<path>.xdmf`` is rewritten atomically on
+every flush()/close(), so a crashed run still has a readable sidecar for what was flushed.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Self
+
+import h5py
+import numpy as np
+
+FORMAT_VERSION = 1
+_NUMBER_TYPES = {"f": "Float", "i": "Int", "u": "UInt"}
+
+
+def _pad_name(name: str) -> str:
+    return "xyz" if name == "x" else f"{name}_xyz"
+
+
+def _as_array(name: str, value) -> tuple[np.ndarray, bool]:
+    """(array as stored, whether it was boolean); booleans become uint8."""
+    arr = np.asarray(value)
+    if arr.dtype == np.bool_:
+        return arr.astype(np.uint8), True
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(
+            f"field {name!r}: unsupported dtype {arr.dtype} (need bool, int, uint or float)"
+        )
+    return arr, False
+
+
+def _check_attr(key: str, value):
+    if isinstance(value, np.generic):
+        value = value.item()
+    if not isinstance(value, (bool, int, float, str)):
+        raise TypeError(
+            f"meta {key!r}: value must be a scalar or str, got {type(value).__name__}"
+        )
+    return value
+
+
+class RunWriter:
+    """Writes one run to an HDF5 file (layout in the module docstring) plus its XDMF sidecar.
+
+    path: the .h5 file; the sidecar is ``Path(path).with_suffix('.xdmf')``.
+    scene_toml: scene TOML text, stored verbatim. meta: free key -> scalar/str metadata.
+    units: field name -> unit string, stored as a 'units' attribute on every dataset of that name.
+    overwrite: replace an existing file; default False raises FileExistsError.
+    """
+
+    def __init__(
+        self,
+        path,
+        scene_toml: str,
+        meta: dict | None = None,
+        units: dict[str, str] | None = None,
+        overwrite: bool = False,
+    ):
+        self.path = Path(path)
+        self.xdmf_path = self.path.with_suffix(".xdmf")
+        if self.path.exists() and not overwrite:
+            raise FileExistsError(
+                f"{self.path} exists; pass overwrite=True to RunWriter to replace it"
+            )
+        self.units = dict(units or {})
+        meta = {key: _check_attr(key, value) for key, value in (meta or {}).items()}
+        self._f = h5py.File(self.path, "w")
+        self._f.attrs["format_version"] = FORMAT_VERSION
+        self._f.create_group("scene").attrs["toml"] = str(scene_toml)
+        gmeta = self._f.create_group("meta")
+        for key, value in meta.items():
+            gmeta.attrs[key] = value
+        gunits = self._f.create_group("units")
+        for key, unit in self.units.items():
+            gunits.attrs[key] = str(unit)
+        self._f.create_group("snapshots")
+        self._f.create_group("diagnostics")
+        self._f.create_group("tables")
+        self.flush()
+
+    def _dataset(
+        self, group: h5py.Group, name: str, data: np.ndarray, **kwargs
+    ) -> h5py.Dataset:
+        ds = group.create_dataset(name, data=data, **kwargs)
+        if name in self.units:
+            ds.attrs["units"] = self.units[name]
+        return ds
+
+    def write_snapshot(
+        self, step: int, time: float, fields: dict[str, np.ndarray]
+    ) -> None:
+        """Write the particle fields at one step. fields must contain 'x' (N, 2) or (N, 3) positions [m];
+        every other field has shape (N,) or (N, ...). N may change between snapshots."""
+        if "x" not in fields:
+            raise ValueError(
+                f"snapshot step {step}: fields must contain positions 'x', got {sorted(fields)}"
+            )
+        arrays = {name: _as_array(name, value) for name, value in fields.items()}
+        x = arrays["x"][0]
+        if x.ndim != 2 or x.shape[1] not in (2, 3):
+            raise ValueError(
+                f"snapshot step {step}: 'x' must have shape (N, 2) or (N, 3), got {x.shape}"
+            )
+        for name, (arr, _) in arrays.items():
+            if arr.ndim == 0 or arr.shape[0] != x.shape[0]:
+                raise ValueError(
+                    f"snapshot step {step}: field {name!r} has shape {arr.shape}, but its first "
+                    f"dimension must match positions 'x' with shape {x.shape}"
+                )
+            if arr.ndim == 2 and arr.shape[1] == 2 and _pad_name(name) in arrays:
+                raise ValueError(
+                    f"field name {_pad_name(name)!r} is reserved for the padded copy of {name!r}"
+                )
+        step = int(step)
+        if step < 0:
+            raise ValueError(f"step must be >= 0, got {step}")
+        key = f"{step:06d}"
+        if key in self._f["snapshots"]:
+            raise ValueError(f"snapshot for step {step} already written")
+        g = self._f["snapshots"].create_group(key)
+        g.attrs["step"] = step
+        g.attrs["time"] = float(time)
+        for name, (arr, is_bool) in arrays.items():
+            ds = self._dataset(g, name, arr)
+            if is_bool:
+                ds.attrs["bool"] = 1
+            if arr.ndim == 2 and arr.shape[1] == 2:
+                padded = np.zeros((arr.shape[0], 3), dtype=arr.dtype)
+                padded[:, :2] = arr
+                pad = g.create_dataset(_pad_name(name), data=padded)
+                pad.attrs["derived_from"] = name
+                if name in self.units:
+                    pad.attrs["units"] = self.units[name]
+
+    def append_diagnostics(self, rows: dict[str, np.ndarray]) -> None:
+        """Append rows to /diagnostics. Each value is a 1-D array (or scalar) of the same length; the first
+        call fixes the set of names and their dtypes."""
+        cols = {name: np.atleast_1d(np.asarray(value)) for name, value in rows.items()}
+        _check_columns("diagnostics", cols)
+        g = self._f["diagnostics"]
+        if len(g) and set(g) != set(cols):
+            raise ValueError(
+                f"diagnostics: names {sorted(cols)} differ from the first call's {sorted(g)}"
+            )
+        for name, col in cols.items():
+            if name not in g:
+                self._dataset(g, name, col, maxshape=(None,), chunks=(1024,))
+            else:
+                ds = g[name]
+                n = ds.shape[0]
+                ds.resize((n + len(col),))
+                ds[n:] = col.astype(ds.dtype)
+
+    def write_table(self, name: str, columns: dict[str, np.ndarray]) -> None:
+        """Write (or replace) the group /tables/<name> of equal-length 1-D datasets."""
+        cols = {key: np.asarray(value) for key, value in columns.items()}
+        _check_columns(f"table {name!r}", cols)
+        if name in self._f["tables"]:
+            del self._f["tables"][name]
+        g = self._f["tables"].create_group(name)
+        for key, col in cols.items():
+            self._dataset(g, key, col)
+
+    def flush(self) -> None:
+        """Flush the HDF5 file and rewrite the XDMF sidecar atomically."""
+        self._f.flush()
+        tmp = self.xdmf_path.with_name(self.xdmf_path.name + ".tmp")
+        tmp.write_text(xdmf_text(self._f, self.path.name), encoding="utf-8")
+        os.replace(tmp, self.xdmf_path)
+
+    def close(self) -> None:
+        """Flush (writing the sidecar) and close the file. Safe to call twice."""
+        if self._f.id.valid:
+            self.flush()
+            self._f.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _check_columns(what: str, cols: dict[str, np.ndarray]) -> None:
+    lengths = {name: col.shape for name, col in cols.items()}
+    if (
+        any(col.ndim != 1 for col in cols.values())
+        or len({s[0] for s in lengths.values()}) > 1
+    ):
+        raise ValueError(
+            f"{what}: columns must be 1-D arrays of equal length, got shapes {lengths}"
+        )
+
+
+def _data_item(parent: ET.Element, ds: h5py.Dataset, h5name: str) -> ET.Element:
+    dt = ds.dtype
+    item = ET.SubElement(
+        parent,
+        "DataItem",
+        Dimensions=" ".join(map(str, ds.shape)),
+        NumberType="UChar"
+        if dt == np.uint8
+        else "Char"
+        if dt == np.int8
+        else _NUMBER_TYPES[dt.kind],
+        Precision=str(dt.itemsize),
+        Format="HDF",
+    )
+    item.text = f"{h5name}:{ds.name}"
+    return item
+
+
+def xdmf_text(f: h5py.File, h5name: str) -> str:
+    """XDMF 3 text for the snapshots in the open file f; h5name is the HDF5 file name relative to the sidecar.
+    Scalars (N,) -> Scalar, (N, 2)/(N, 3) -> Vector (padded copy for 2), (N, 3, 3) -> Tensor, any other shape
+    -> one Scalar per component '<name>_<i>[_<j>...]' through HyperSlab DataItems."""
+    root = ET.Element("Xdmf", Version="3.0")
+    coll = ET.SubElement(
+        ET.SubElement(root, "Domain"),
+        "Grid",
+        Name="particles",
+        GridType="Collection",
+        CollectionType="Temporal",
+    )
+    for g in sorted(f["snapshots"].values(), key=lambda g: int(g.attrs["step"])):
+        x = g["x"]
+        n = x.shape[0]
+        grid = ET.SubElement(
+            coll, "Grid", Name=f"step_{g.name.rsplit('/', 1)[-1]}", GridType="Uniform"
+        )
+        ET.SubElement(grid, "Time", Value=repr(float(g.attrs["time"])))
+        ET.SubElement(
+            grid,
+            "Topology",
+            TopologyType="Polyvertex",
+            NumberOfElements=str(n),
+            NodesPerElement="1",
+        )
+        geo = ET.SubElement(grid, "Geometry", GeometryType="XYZ")
+        _data_item(geo, g["xyz"] if x.shape[1] == 2 else x, h5name)
+        for name, ds in g.items():
+            if name == "x" or "derived_from" in ds.attrs:
+                continue
+            shape = ds.shape[1:]
+            if shape in ((), (2,), (3,), (3, 3)):
+                kind = {0: "Scalar", 1: "Vector", 2: "Tensor"}[len(shape)]
+                att = ET.SubElement(
+                    grid, "Attribute", Name=name, AttributeType=kind, Center="Node"
+                )
+                _data_item(att, g[_pad_name(name)] if shape == (2,) else ds, h5name)
+                continue
+            for idx in np.ndindex(*shape):
+                att = ET.SubElement(
+                    grid,
+                    "Attribute",
+                    Name="_".join([name, *map(str, idx)]),
+                    AttributeType="Scalar",
+                    Center="Node",
+                )
+                count = [n] + [1] * len(shape)
+                slab = ET.SubElement(
+                    att,
+                    "DataItem",
+                    ItemType="HyperSlab",
+                    Type="HyperSlab",
+                    Dimensions=" ".join(map(str, count)),
+                )
+                sel = ET.SubElement(
+                    slab, "DataItem", Dimensions=f"3 {ds.ndim}", Format="XML"
+                )
+                sel.text = " ".join(map(str, [0, *idx, *[1] * ds.ndim, *count]))
+                _data_item(slab, ds, h5name)
+    ET.indent(root)
+    return (
+        '<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
+        + ET.tostring(root, "unicode")
+        + "\n"
+    )
+
+
+def write_xdmf(path) -> Path:
+    """(Re)write the XDMF sidecar of an existing run file; returns the sidecar path."""
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        text = xdmf_text(f, path.name)
+    out = path.with_suffix(".xdmf")
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, out)
+    return out
+
+
+def _attrs(obj) -> dict:
+    return {
+        k: v.item() if isinstance(v, np.generic) else v for k, v in obj.attrs.items()
+    }
+
+
+@dataclass
+class RunData:
+    """A run read back by read_run. steps (S,) int and times (S,) [s] are in step order; snapshot(i) loads
+    the i-th snapshot's fields lazily from path (derived padded copies hidden, booleans restored)."""
+
+    path: Path
+    scene_toml: str
+    meta: dict
+    units: dict[str, str]
+    steps: np.ndarray
+    times: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    tables: dict[str, dict[str, np.ndarray]]
+    _keys: list[str] = field(default_factory=list, repr=False)
+
+    def snapshot(self, i: int) -> dict[str, np.ndarray]:
+        """Fields of the i-th snapshot in step order (negative i counts from the end)."""
+        with h5py.File(self.path, "r") as f:
+            g = f["snapshots"][self._keys[i]]
+            return {
+                name: ds[()].astype(bool) if ds.attrs.get("bool", 0) else ds[()]
+                for name, ds in g.items()
+                if "derived_from" not in ds.attrs
+            }
+
+    def last_snapshot(self) -> dict[str, np.ndarray]:
+        return self.snapshot(-1)
+
+
+def read_run(path) -> RunData:
+    """Read a run file written by RunWriter (snapshot fields are loaded lazily by RunData.snapshot)."""
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        groups = sorted(f["snapshots"].values(), key=lambda g: int(g.attrs["step"]))
+        return RunData(
+            path=path,
+            scene_toml=str(f["scene"].attrs["toml"]),
+            meta=_attrs(f["meta"]),
+            units=_attrs(f["units"]) if "units" in f else {},
+            steps=np.array([int(g.attrs["step"]) for g in groups], dtype=np.int64),
+            times=np.array([float(g.attrs["time"]) for g in groups], dtype=np.float64),
+            diagnostics={k: ds[()] for k, ds in f["diagnostics"].items()},
+            tables={
+                t: {k: ds[()] for k, ds in g.items()} for t, g in f["tables"].items()
+            },
+            _keys=[g.name.rsplit("/", 1)[-1] for g in groups],
+        )

@@ -1,0 +1,75 @@
+"""Static model description: the trace-time facts of a scene.
+
+A :class:`Model` is hashable and is closed over (not traced) by the compiled
+step, so a scene without viscosity or without walls compiles without those
+terms. Numbers that one may want to differentiate or batch over (material
+constants) live in the traced :class:`~awj_jax.materials.MaterialTable`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from awj_jax.kernels import SUPPORT, get_kernel
+from awj_jax.neighbors import Domain, NeighborSearch
+
+
+@dataclasses.dataclass(frozen=True)
+class Model:
+    """Which physics a scene compiles, and the numerical constants.
+
+    domain         static box
+    kernel         'cubic' or 'wendland'
+    h              smoothing length [m] (uniform)
+    av_alpha/beta  Monaghan artificial viscosity coefficients
+    viscosity      Newtonian viscous stress (Morris et al. 1997) on/off
+    walls          the scene has fixed wall particles (Adami et al. 2012)
+    gravity        body acceleration [m/s^2]
+    cfl            Courant number: dt <= cfl h / max(c + |v|)
+    force_factor   dt <= force_factor sqrt(h / max|a|)
+    fixed_dt       use this dt [s] instead of the adaptive one (None: adaptive)
+    skin           neighbour-list skin [m]
+    capacity_multiplier  neighbour-list head-room
+    dx             initial particle spacing [m]
+    shifting       particle-shifting coefficient D (0: off), physics/shifting.py
+    density_diffusion  delta of Molteni & Colagrossi's density diffusion (0: off)
+    summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
+    """
+
+    domain: Domain
+    kernel: str = "cubic"
+    h: float = 1.0
+    av_alpha: float = 1.0
+    av_beta: float = 1.0
+    viscosity: bool = False
+    walls: bool = False
+    gravity: tuple[float, float] = (0.0, 0.0)
+    cfl: float = 0.3
+    force_factor: float = 0.25
+    fixed_dt: float | None = None
+    skin: float = 0.0
+    capacity_multiplier: float = 1.5
+    dx: float = 1.0
+    shifting: float = 0.0
+    density_diffusion: float = 0.0
+    summation_density: bool = False
+
+    @property
+    def kernel_fn(self):
+        return get_kernel(self.kernel)
+
+    @property
+    def cutoff(self) -> float:
+        return SUPPORT * self.h
+
+    @property
+    def artificial_viscosity(self) -> bool:
+        return self.av_alpha != 0.0 or self.av_beta != 0.0
+
+    @property
+    def has_gravity(self) -> bool:
+        return any(g != 0.0 for g in self.gravity)
+
+    @property
+    def search(self) -> NeighborSearch:
+        return NeighborSearch(self.domain, self.cutoff, self.skin, self.capacity_multiplier)

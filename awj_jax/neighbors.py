@@ -1,0 +1,167 @@
+"""Neighbour search: a thin layer over ``jax_md.partition.neighbor_list``.
+
+* :class:`Domain` is the static box: lengths and which axes are periodic.
+  Positions are relative to the box's lower corner.
+* :class:`NeighborSearch` allocates a Dense jax-md neighbour list outside
+  ``jit`` and updates it inside the scan. The list carries a skin: it is
+  rebuilt only when some particle has moved more than ``skin/2`` since the
+  last build. ``nbrs.did_buffer_overflow`` records an overflow, which the
+  runner turns into a reallocation and a rerun of the chunk.
+
+Thin domains: jax-md silently drops its cell list (and becomes O(N^2)) when a
+box side is shorter than three cells. Non-periodic sides are padded here to at
+least three cells (positions are clipped into the padded box, distances are
+measured without wrap), and a periodic side that is too short is an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax_md import partition
+
+CELL_MARGIN = 3.05  # cells per side needed for jax-md to keep its cell list
+
+
+@dataclasses.dataclass(frozen=True)
+class Domain:
+    """Static simulation box. ``box`` lengths [m]; ``periodic`` per axis."""
+
+    box: tuple[float, float]
+    periodic: tuple[bool, bool] = (False, False)
+
+    def displacement(self, xa, xb):
+        """Minimum-image x_a - x_b, shape (..., 2)."""
+        d = xa - xb
+        box = jnp.asarray(self.box, dtype=d.dtype)
+        wrapped = d - box * jnp.round(d / box)
+        mask = jnp.asarray(self.periodic)
+        return jnp.where(mask, wrapped, d)
+
+    def wrap(self, x):
+        """Map positions (N,2) back into the box along periodic axes."""
+        box = jnp.asarray(self.box, dtype=x.dtype)
+        return jnp.where(jnp.asarray(self.periodic), jnp.mod(x, box), x)
+
+    def outside(self, x):
+        """(N,) bool: particle outside the box along a non-periodic axis."""
+        box = jnp.asarray(self.box, dtype=x.dtype)
+        out = (x < 0.0) | (x >= box)
+        return jnp.any(out & ~jnp.asarray(self.periodic), axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class NeighborSearch:
+    """Allocation and update of a Dense neighbour list for one domain.
+
+    cutoff  interaction radius (kernel support 2h) [m]
+    skin    extra radius; rebuild when a particle moved more than skin/2 [m]
+    capacity_multiplier  head-room on allocation (jax-md's multiplier)
+    """
+
+    domain: Domain
+    cutoff: float
+    skin: float
+    capacity_multiplier: float = 1.5
+
+    def __post_init__(self):
+        cell = self.cutoff + self.skin
+        for axis, (length, per) in enumerate(zip(self.domain.box, self.domain.periodic)):
+            if per and length < CELL_MARGIN * cell:
+                raise ValueError(
+                    f"domain.periodic axis {axis}: length {length:.4g} m is shorter than "
+                    f"{CELL_MARGIN} neighbour cells ({CELL_MARGIN * cell:.4g} m = {CELL_MARGIN} x "
+                    f"(cutoff + skin)); widen the periodic direction"
+                )
+
+    @property
+    def grid_box(self) -> np.ndarray:
+        """Box handed to jax-md: non-periodic sides padded to >= 3 cells."""
+        cell = self.cutoff + self.skin
+        return np.array([
+            length if per else max(length, CELL_MARGIN * cell) * 1.0001
+            for length, per in zip(self.domain.box, self.domain.periodic)
+        ])
+
+    @property
+    def fns(self) -> partition.NeighborListFns:
+        return _neighbor_fns(self)
+
+    def grid_positions(self, x):
+        """Positions as the cell list sees them: wrapped / clipped into its box."""
+        x = self.domain.wrap(x)
+        hi = jnp.asarray(self.grid_box, dtype=x.dtype) * (1.0 - 1e-6)
+        return jnp.clip(x, 0.0, hi)
+
+    def allocate(self, x, extra_capacity: int = 0) -> partition.NeighborList:
+        """Allocate a list for positions ``x`` (N,2). Not jit-able."""
+        return self.fns.allocate(self.grid_positions(x), extra_capacity=extra_capacity)
+
+    def update(self, x, nbrs):
+        """Update inside jit; rebuilds only when the skin is exhausted."""
+        return nbrs.update(self.grid_positions(x))
+
+    def rebuild(self, x, nbrs, max_occupancy: int | None = None, cell_capacity: int | None = None):
+        """Force a rebuild at ``x``, optionally with new static capacities.
+
+        Used to give every member of a batch the same capacities and to
+        rebuild after particles were reordered.
+        """
+        changes = {}
+        if max_occupancy is not None:
+            k = int(max_occupancy)
+            n = nbrs.idx.shape[0]
+            # both branches of jax-md's rebuild-or-keep cond need the new width
+            changes["idx"] = jnp.full((n, k), n, dtype=nbrs.idx.dtype)
+            changes["max_occupancy"] = k
+        if cell_capacity is not None and nbrs.cell_list_capacity is not None:
+            changes["cell_list_capacity"] = int(cell_capacity)
+        xg = self.grid_positions(x)
+        far = xg + 0.5 * jnp.asarray(self.grid_box, dtype=xg.dtype)
+        nbrs = dataclasses.replace(nbrs, reference_position=far, **changes)
+        return nbrs.update(xg)
+
+    def allocate_batch(self, xs, extra_capacity: int = 0):
+        """Lists for a batch of position arrays xs (B, N, 2), stacked on axis 0.
+
+        Every member gets the largest capacity any member needs, and all share
+        one set of static fields (jax-md closures), so the stack is a valid
+        pytree for ``jax.vmap``.
+        """
+        lists = [self.allocate(x, extra_capacity) for x in xs]
+        widest = max(lists, key=lambda nb: (nb.idx.shape[1], nb.cell_list_capacity or 0))
+        k = widest.idx.shape[1]
+        c = max(nb.cell_list_capacity or 0 for nb in lists)
+        members = [self.rebuild(x, widest, max_occupancy=k, cell_capacity=c) for x in xs]
+        return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *members)
+
+    def cell_order(self, x) -> jax.Array:
+        """Permutation (N,) that sorts particles by neighbour cell (row-major)."""
+        cell = self.cutoff + self.skin
+        xg = self.grid_positions(x)
+        ij = jnp.floor(xg / cell).astype(jnp.int32)
+        ncol = int(np.ceil(self.grid_box[0] / cell)) + 1
+        return jnp.argsort(ij[:, 1] * ncol + ij[:, 0], stable=True)
+
+
+@functools.cache
+def _neighbor_fns(search: NeighborSearch) -> partition.NeighborListFns:
+    """jax-md's allocate/update pair for ``search`` (memoised per search, so the
+    update closure is the same object between calls and jit caches hit)."""
+    domain = search.domain
+
+    def disp(a, b, **unused):  # jax-md probes with keyword arguments such as t=
+        return domain.displacement(a, b)
+
+    return partition.neighbor_list(
+        disp,
+        search.grid_box,
+        r_cutoff=search.cutoff,
+        dr_threshold=search.skin,
+        capacity_multiplier=search.capacity_multiplier,
+        format=partition.NeighborListFormat.Dense,
+    )

@@ -1,0 +1,1 @@
+"""Physical terms of the SPH right-hand side, one concept per module."""

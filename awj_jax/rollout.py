@@ -1,0 +1,221 @@
+"""Chunked rollout: compiled ``lax.scan`` chunks driven from the host.
+
+Between chunks the host
+
+* checks the neighbour list's overflow flag; on overflow it reallocates the
+  list with more capacity and reruns the chunk from its start state, so a
+  result is never computed with a truncated list;
+* checks every active particle for NaN/inf and stops with a report (step,
+  particle ids, fields) after writing the last good snapshot;
+* writes snapshots and diagnostics, reorders particles by cell for memory
+  locality, and advances a progress bar.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time as _time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from awj_jax import integrate
+from awj_jax.state import SimState
+
+
+class SimulationError(RuntimeError):
+    """A run stopped because the state became non-finite."""
+
+    def __init__(self, message: str, report: dict):
+        super().__init__(message)
+        self.report = report
+
+
+@functools.partial(jax.jit, static_argnums=(0, 4))
+def advance(model, materials, state, nbrs, n_steps: int, t_end):
+    """``n_steps`` steps (no step starts at or beyond ``t_end``).
+
+    Returns (state, nbrs, diags) with diags arrays of shape (n_steps,).
+    """
+
+    def one(carry, _):
+        s, nb = carry
+
+        def go(args):
+            s0, nb0 = args
+            s0 = dataclasses.replace(s0, dt=jnp.minimum(s0.dt, t_end - s0.time))
+            return integrate.step(model, materials, s0, nb0)
+
+        s, nb = jax.lax.cond(s.time < t_end, go, lambda a: a, (s, nb))
+        return (s, nb), integrate.diagnostics(s)
+
+    (state, nbrs), diags = jax.lax.scan(one, (state, nbrs), None, length=n_steps)
+    return state, nbrs, diags
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _sort(search, state, nbrs):
+    order = search.cell_order(state.particles.x)
+    state = state.permute(order)
+    return state, search.rebuild(state.particles.x, nbrs)
+
+
+def nonfinite_report(state: SimState) -> dict | None:
+    """None if every active particle is finite, else a report dict."""
+    p = state.particles
+    bad_fields = {}
+    active = np.asarray(p.active)
+    for name in ("x", "v", "rho", "e", "p"):
+        a = np.asarray(getattr(p, name))
+        ok = np.isfinite(a) if a.ndim == 1 else np.isfinite(a).all(axis=-1)
+        bad = np.nonzero(active & ~ok)[0]
+        if len(bad):
+            bad_fields[name] = np.asarray(p.pid)[bad][:20].tolist()
+    scalars_ok = bool(np.isfinite(np.asarray(state.dt)) and np.isfinite(np.asarray(state.time)))
+    if not bad_fields and scalars_ok:
+        return None
+    return {"step": int(state.step), "time": float(state.time), "dt": float(state.dt),
+            "nonfinite_particle_ids": bad_fields}
+
+
+def snapshot_fields(state: SimState, origin) -> dict[str, np.ndarray]:
+    """Host copy of the particle fields, in particle-id order, absolute positions."""
+    p = state.particles
+    order = np.argsort(np.asarray(p.pid))
+    out = {}
+    for name in ("x", "v", "rho", "e", "p", "c", "mass", "mat", "active", "wall", "pid"):
+        out[name] = np.asarray(getattr(p, name))[order]
+    out["x"] = out["x"] + np.asarray(origin, dtype=out["x"].dtype)
+    return out
+
+
+@dataclasses.dataclass
+class RunResult:
+    state: SimState
+    nbrs: object
+    diagnostics: dict[str, np.ndarray]
+    wall_s: float
+    steps: int
+    reallocations: int
+    particles: int
+
+    @property
+    def particle_steps_per_s(self) -> float:
+        return self.particles * self.steps / max(self.wall_s, 1e-12)
+
+
+class Runner:
+    """Host-side driver of one simulation.
+
+    model, materials  from :func:`awj_jax.scene.build`
+    chunk_steps       steps per compiled chunk
+    sort_every        reorder by cell every k accepted chunks (0: never)
+    """
+
+    def __init__(self, model, materials, chunk_steps: int = 200, sort_every: int = 4):
+        self.model = model
+        self.materials = materials
+        self.search = model.search
+        self.chunk_steps = int(chunk_steps)
+        self.sort_every = int(sort_every)
+        self.extra_capacity = 0
+        self.reallocations = 0
+
+    def allocate(self, x):
+        return self.search.allocate(x, extra_capacity=self.extra_capacity)
+
+    def initial_state(self, parts):
+        """(SimState, nbrs) at t = 0 for particles ``parts``."""
+        nbrs = self.allocate(parts.x)
+        state = jax.jit(integrate.init_state, static_argnums=0)(self.model, self.materials, parts, nbrs)
+        return state, nbrs
+
+    def run_chunk(self, state, nbrs, t_end, n_steps=None):
+        """One chunk with overflow recovery. Returns (state, nbrs, diags)."""
+        n_steps = self.chunk_steps if n_steps is None else n_steps
+        t_end = jnp.asarray(t_end, dtype=state.time.dtype)
+        while True:
+            new, new_nbrs, diags = advance(self.model, self.materials, state, nbrs, n_steps, t_end)
+            if not bool(new_nbrs.did_buffer_overflow):
+                return new, new_nbrs, diags
+            # Rerun from the chunk's start state with more room.
+            self.reallocations += 1
+            self.extra_capacity += max(8, int(0.5 * nbrs.idx.shape[1]))
+            nbrs = self.allocate(state.particles.x)
+
+    def run(self, state, nbrs, t_end: float, max_steps: int | None = None, writer=None,
+            snapshots: int = 0, origin=(0.0, 0.0), progress: bool = False) -> RunResult:
+        """Advance to ``t_end`` (or ``max_steps``) with checks and output."""
+        n = int(state.particles.n)
+        diag_rows: list[dict] = []
+        snap_times = [t_end * k / snapshots for k in range(1, snapshots + 1)] if snapshots else []
+        next_snap = 0
+        written = set()
+
+        def write(s):
+            if writer is not None and int(s.step) not in written:
+                writer.write_snapshot(int(s.step), float(s.time), snapshot_fields(s, origin))
+                written.add(int(s.step))
+
+        if snapshots:
+            write(state)
+        bar = _progress(t_end, progress)
+        start_steps = int(state.step)
+        wall = 0.0
+        chunks = 0
+        while float(state.time) < t_end * (1 - 1e-12) and (
+                max_steps is None or int(state.step) - start_steps < max_steps):
+            n_chunk = self.chunk_steps
+            if max_steps is not None:
+                n_chunk = min(n_chunk, max_steps - (int(state.step) - start_steps))
+            t0 = _time.perf_counter()
+            new, nbrs, diags = self.run_chunk(state, nbrs, t_end, n_chunk)
+            jax.block_until_ready(new)
+            wall += _time.perf_counter() - t0
+            report = nonfinite_report(new)
+            if report is not None:
+                report["last_good_step"] = int(state.step)
+                report["last_good_time"] = float(state.time)
+                if writer is not None:
+                    write(state)
+                    writer.close()
+                raise SimulationError(
+                    f"non-finite state within steps {int(state.step)}..{int(new.step)} "
+                    f"(t = {float(state.time):.6g} s); last good state at step {int(state.step)}; "
+                    f"particle ids by field: {report['nonfinite_particle_ids']}", report)
+            diags = {k: np.asarray(v) for k, v in diags.items()}
+            taken = int(new.step) - int(state.step)
+            if taken:
+                diag_rows.append({k: v[:taken] for k, v in diags.items()})
+                if writer is not None:
+                    writer.append_diagnostics(diag_rows[-1])
+            state = new
+            chunks += 1
+            crossed = next_snap
+            while next_snap < len(snap_times) and float(state.time) >= snap_times[next_snap] * (1 - 1e-9):
+                next_snap += 1
+            if next_snap > crossed:
+                write(state)  # one per chunk at most: snapshots fall on chunk ends
+            if self.sort_every and chunks % self.sort_every == 0:
+                state, nbrs = _sort(self.search, state, nbrs)
+            if bar is not None:
+                bar.update(float(state.time) - bar.n)
+                bar.set_postfix(step=int(state.step), dt=f"{float(state.dt):.3g}")
+            if taken == 0:
+                break
+        if bar is not None:
+            bar.close()
+        all_diags = {k: np.concatenate([r[k] for r in diag_rows]) for k in diag_rows[0]} if diag_rows else {}
+        return RunResult(state=state, nbrs=nbrs, diagnostics=all_diags, wall_s=wall,
+                         steps=int(state.step) - start_steps, reallocations=self.reallocations,
+                         particles=n)
+
+
+def _progress(total, enabled):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="s", unit_scale=True, desc="sim time", leave=True)

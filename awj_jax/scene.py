@@ -1,0 +1,132 @@
+"""From a validated :class:`~awj_jax.config.Scene` to model, materials and particles.
+
+``build(scene)`` returns the static :class:`~awj_jax.model.Model`, the traced
+:class:`~awj_jax.materials.MaterialTable` and the initial
+:class:`~awj_jax.state.Particles`. Particles sit on one lattice of spacing dx,
+cell-centred on the domain's lower corner, so blocks that touch are one dx
+apart. Positions inside the state are relative to the domain's lower corner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from awj_jax.config import Scene
+from awj_jax.kernels import SUPPORT
+from awj_jax.materials import MaterialTable, resolve
+from awj_jax.model import Model
+from awj_jax.neighbors import Domain
+from awj_jax.schema import ConfigError
+from awj_jax.state import Particles
+
+
+@dataclasses.dataclass(frozen=True)
+class Built:
+    """What a scene builds into: static model, material table, particles."""
+
+    model: Model
+    materials: MaterialTable
+    particles: Particles
+    origin: tuple[float, float]
+
+
+def dtype_of(scene: Scene):
+    """Array dtype of a scene. Asking for float64 switches on JAX's x64 mode
+    (a process-wide JAX setting; without it float64 arrays silently become
+    float32)."""
+    if scene.discretisation.precision == "float64":
+        jax.config.update("jax_enable_x64", True)
+        return jnp.float64
+    return jnp.float32
+
+
+def lattice(scene: Scene, block) -> np.ndarray:
+    """Cell-centred lattice points of ``block``, shape (n, 2), absolute [m]."""
+    dx = scene.discretisation.dx
+    lo = np.asarray(scene.domain.lower)
+    idx_lo = np.ceil((np.asarray(block.lower) - lo) / dx - 0.5 - 1e-9).astype(int)
+    idx_hi = np.floor((np.asarray(block.upper) - lo) / dx - 0.5 - 1e-9).astype(int)
+    ii = np.arange(idx_lo[0], idx_hi[0] + 1)
+    jj = np.arange(idx_lo[1], idx_hi[1] + 1)
+    gx, gy = np.meshgrid(ii, jj, indexing="xy")
+    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    return lo + (pts + 0.5) * dx
+
+
+def build_model(scene: Scene, has_walls: bool) -> Model:
+    n = scene.numerics
+    h = scene.h
+    size = scene.domain.size
+    domain = Domain(box=(float(size[0]), float(size[1])),
+                    periodic=(scene.domain.periodic_x, scene.domain.periodic_y))
+    return Model(
+        domain=domain,
+        kernel=scene.discretisation.kernel,
+        h=float(h),
+        av_alpha=n.av_alpha,
+        av_beta=n.av_beta,
+        viscosity=n.viscosity,
+        walls=has_walls,
+        gravity=tuple(float(g) for g in n.gravity),
+        cfl=scene.time.cfl,
+        force_factor=scene.time.force_factor,
+        fixed_dt=scene.time.dt,
+        skin=float(n.skin_factor * SUPPORT * h),
+        capacity_multiplier=n.capacity_multiplier,
+        dx=float(scene.discretisation.dx),
+        shifting=float(n.shifting),
+        density_diffusion=float(n.density_diffusion),
+        summation_density=n.density == "summation",
+    )
+
+
+def build(scene: Scene) -> Built:
+    """Model, materials and initial particles of ``scene``."""
+    dtype = dtype_of(scene)
+    names = []
+    for b in scene.blocks:
+        if b.material not in names:
+            names.append(b.material)
+    mats = resolve(names, scene.materials)
+    table = MaterialTable.build(mats, dtype)
+    dx = scene.discretisation.dx
+
+    xs, vs, mat, wall, rho = [], [], [], [], []
+    for i, b in enumerate(scene.blocks):
+        pts = lattice(scene, b)
+        if len(pts) == 0:
+            raise ConfigError(f"blocks[{i}] ({b.name or b.material}) holds no particle at dx = {dx} m")
+        m = names.index(b.material)
+        xs.append(pts)
+        vs.append(np.broadcast_to(np.asarray(b.velocity if b.role == "fluid" else (0.0, 0.0)), pts.shape))
+        mat.append(np.full(len(pts), m))
+        wall.append(np.full(len(pts), b.role == "wall"))
+        rho.append(np.full(len(pts), mats[m].rho0))
+    x = np.concatenate(xs) - np.asarray(scene.domain.lower)
+    rho = np.concatenate(rho)
+    n = len(x)
+    model = build_model(scene, has_walls=bool(np.concatenate(wall).any()))
+
+    def f(a):
+        return jnp.asarray(a, dtype=dtype)
+
+    parts = Particles(
+        x=f(x),
+        v=f(np.concatenate(vs)),
+        rho=f(rho),
+        e=f(np.zeros(n)),
+        p=f(np.zeros(n)),
+        c=f(np.zeros(n)),
+        mass=f(rho * dx * dx),
+        mat=jnp.asarray(np.concatenate(mat), dtype=jnp.int32),
+        active=jnp.ones(n, dtype=bool),
+        wall=jnp.asarray(np.concatenate(wall)),
+        body=jnp.full(n, -1, dtype=jnp.int32),
+        pid=jnp.arange(n, dtype=jnp.int32),
+    )
+    return Built(model=model, materials=table, particles=parts,
+                 origin=(float(scene.domain.lower[0]), float(scene.domain.lower[1])))

@@ -1,0 +1,76 @@
+"""One simulation from a scene: build, initialise, run, write.
+
+``prepare`` gives the pieces (for validation cases that adjust the initial
+particles), ``run_scene`` is what ``awj run`` does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import platform
+from pathlib import Path
+
+import jax
+
+from awj_jax import __version__
+from awj_jax.config import Scene, resolved_toml
+from awj_jax.io import RunWriter
+from awj_jax.rollout import Runner, RunResult
+from awj_jax.scene import Built, build
+
+UNITS = {"x": "m", "v": "m/s", "rho": "kg/m^3", "e": "J/kg", "p": "Pa", "c": "m/s",
+         "mass": "kg/m", "time": "s", "dt": "s", "kinetic": "J/m", "internal": "J/m",
+         "px": "kg/s", "py": "kg/s", "p_max": "Pa"}
+
+
+@dataclasses.dataclass
+class Prepared:
+    scene: Scene
+    built: Built
+    runner: Runner
+
+    def start(self, particles=None):
+        """(SimState, nbrs) at t = 0, from the scene's particles or ``particles``."""
+        parts = self.built.particles if particles is None else particles
+        return self.runner.initial_state(parts)
+
+    def run(self, state, nbrs, writer=None, progress=False) -> RunResult:
+        t = self.scene.time
+        return self.runner.run(state, nbrs, t.t_end, max_steps=t.max_steps, writer=writer,
+                               snapshots=t.snapshots if writer is not None else 0,
+                               origin=self.built.origin, progress=progress)
+
+
+def prepare(scene: Scene) -> Prepared:
+    built = build(scene)
+    runner = Runner(built.model, built.materials, chunk_steps=scene.time.chunk_steps,
+                    sort_every=scene.numerics.sort_every_chunks)
+    return Prepared(scene=scene, built=built, runner=runner)
+
+
+def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
+    return {
+        "awj_jax_version": __version__,
+        "jax_version": jax.__version__,
+        "backend": jax.default_backend(),
+        "machine": platform.platform(),
+        "scene_name": scene.name,
+        "precision": scene.discretisation.precision,
+        "particles": int(prepared.built.particles.n),
+        "overrides": "\n".join(overrides),
+        "resolved_toml": resolved_toml(scene),
+    }
+
+
+def run_scene(scene: Scene, scene_toml: str, out: str | Path | None, overrides=(), progress=True,
+              overwrite=False) -> RunResult:
+    """Run ``scene`` to its end time, writing HDF5 (+XDMF) to ``out`` if given."""
+    prepared = prepare(scene)
+    state, nbrs = prepared.start()
+    if out is None:
+        return prepared.run(state, nbrs, progress=progress)
+    writer = RunWriter(out, scene_toml, meta=run_meta(scene, prepared, overrides), units=UNITS,
+                       overwrite=overwrite)
+    with writer:
+        result = prepared.run(state, nbrs, writer=writer, progress=progress)
+    return result

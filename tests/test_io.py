@@ -1,0 +1,252 @@
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+import pytest
+
+from awj_jax.io import RunWriter, read_run, write_xdmf
+
+SCENE = '# scene\n[domain]\nsize = [0.01, 0.02]   # m\nname = "jet é"\n\n'
+UNITS = {"x": "m", "v": "m/s", "rho": "kg/m^3", "p": "Pa", "time": "s"}
+
+
+def make_fields(n, seed, dtype=np.float64):
+    rng = np.random.default_rng(seed)
+    return {
+        "x": rng.random((n, 2)).astype(dtype),
+        "v": rng.standard_normal((n, 2)).astype(dtype),
+        "rho": rng.random(n).astype(dtype) + 1000.0,
+        "p": rng.standard_normal(n).astype(dtype),
+        "e": rng.random(n).astype(dtype),
+        "mat": rng.integers(0, 3, n).astype(np.int32),
+        "active": rng.random(n) > 0.3,
+        "S": rng.standard_normal((n, 2, 2)).astype(dtype),
+        "T": rng.standard_normal((n, 3, 3)).astype(dtype),
+    }
+
+
+def write_run(path, snaps, **kwargs):
+    with RunWriter(
+        path, SCENE, meta={"version": "0.1", "n": 5, "dt": 1e-9}, units=UNITS, **kwargs
+    ) as w:
+        for step, time, fields in snaps:
+            w.write_snapshot(step, time, fields)
+    return path
+
+
+@pytest.fixture
+def snaps():
+    # written out of step order on purpose; particle count changes between snapshots
+    return [
+        (20, 2e-6, make_fields(5, 2)),
+        (0, 0.0, make_fields(5, 0, np.float32)),
+        (10, 1e-6, make_fields(7, 1)),
+    ]
+
+
+def test_snapshot_round_trip(tmp_path, snaps):
+    run = read_run(write_run(tmp_path / "run.h5", snaps))
+    assert run.scene_toml == SCENE
+    assert run.meta == {"version": "0.1", "n": 5, "dt": 1e-9}
+    assert run.units == UNITS
+    np.testing.assert_array_equal(run.steps, [0, 10, 20])
+    np.testing.assert_array_equal(run.times, [0.0, 1e-6, 2e-6])
+    by_step = {step: fields for step, _, fields in snaps}
+    for i, step in enumerate(run.steps):
+        got, want = run.snapshot(i), by_step[step]
+        assert set(got) == set(want)
+        for name in want:
+            assert got[name].dtype == want[name].dtype, name
+            np.testing.assert_array_equal(got[name], want[name])
+    assert run.last_snapshot()["x"].shape == (5, 2)
+    with h5py.File(tmp_path / "run.h5") as f:
+        assert f["snapshots/000010/active"].dtype == np.uint8
+        assert f["snapshots/000010/rho"].attrs["units"] == "kg/m^3"
+        np.testing.assert_array_equal(f["snapshots/000010/xyz"][:, 2], 0.0)
+        np.testing.assert_array_equal(
+            f["snapshots/000010/v_xyz"][:, :2], by_step[10]["v"]
+        )
+
+
+def test_diagnostics_append_and_tables(tmp_path):
+    path = tmp_path / "run.h5"
+    with RunWriter(path, SCENE, units=UNITS) as w:
+        w.append_diagnostics(
+            {
+                "time": np.array([0.0, 1.0]),
+                "kinetic": np.array([5.0, 4.0]),
+                "step": [0, 1],
+            }
+        )
+        w.flush()
+        w.append_diagnostics(
+            {"time": np.array([2.0]), "kinetic": np.array([3.0]), "step": [2]}
+        )
+        w.append_diagnostics(
+            {
+                "time": np.arange(3.0, 2000.0),
+                "kinetic": np.zeros(1997),
+                "step": np.arange(3, 2000),
+            }
+        )
+        w.write_table(
+            "kerf", {"y": np.array([0.1, 0.2]), "width": np.array([1e-3, 2e-3])}
+        )
+        w.write_table(
+            "kerf", {"y": np.array([0.3]), "width": np.array([3e-3])}
+        )  # replaces
+        w.write_table("other", {"id": np.arange(4)})
+    run = read_run(path)
+    np.testing.assert_array_equal(run.diagnostics["time"], np.arange(2000.0))
+    np.testing.assert_array_equal(run.diagnostics["kinetic"][:4], [5.0, 4.0, 3.0, 0.0])
+    np.testing.assert_array_equal(run.diagnostics["step"], np.arange(2000))
+    assert {k: set(v) for k, v in run.tables.items()} == {
+        "kerf": {"y", "width"},
+        "other": {"id"},
+    }
+    np.testing.assert_array_equal(run.tables["kerf"]["width"], [3e-3])
+    np.testing.assert_array_equal(run.tables["other"]["id"], np.arange(4))
+    assert len(run.steps) == 0 and len(run.times) == 0
+    with h5py.File(path) as f:
+        assert f["diagnostics/time"].attrs["units"] == "s"
+
+
+def test_xdmf_matches_hdf5(tmp_path, snaps):
+    path = write_run(tmp_path / "run.h5", snaps)
+    root = ET.parse(tmp_path / "run.xdmf").getroot()
+    assert root.tag == "Xdmf" and root.get("Version") == "3.0"
+    (coll,) = [g for g in root.iter("Grid") if g.get("GridType") == "Collection"]
+    assert coll.get("CollectionType") == "Temporal"
+    grids = coll.findall("Grid")
+    assert [float(g.find("Time").get("Value")) for g in grids] == [0.0, 1e-6, 2e-6]
+    assert [int(g.find("Topology").get("NumberOfElements")) for g in grids] == [5, 7, 5]
+    n_checked = 0
+    with h5py.File(path) as f:
+        for grid, n in zip(grids, [5, 7, 5]):
+            assert grid.find("Topology").get("TopologyType") == "Polyvertex"
+            assert grid.find("Geometry").get("GeometryType") == "XYZ"
+            assert grid.find("Geometry/DataItem").get("Dimensions") == f"{n} 3"
+            atts = {a.get("Name"): a for a in grid.findall("Attribute")}
+            assert {
+                "v",
+                "rho",
+                "p",
+                "e",
+                "mat",
+                "active",
+                "T",
+                "S_0_0",
+                "S_1_1",
+            } <= set(atts)
+            assert atts["v"].get("AttributeType") == "Vector"
+            assert atts["rho"].get("AttributeType") == "Scalar"
+            assert atts["T"].get("AttributeType") == "Tensor"
+            for item in grid.iter("DataItem"):
+                if item.get("Format") != "HDF":
+                    continue
+                fname, dset = item.text.strip().split(":")
+                assert fname == "run.h5"
+                assert dset in f, dset
+                assert list(f[dset].shape) == [
+                    int(d) for d in item.get("Dimensions").split()
+                ]
+                assert int(item.get("Precision")) == f[dset].dtype.itemsize
+                n_checked += 1
+            slab = atts["S_0_1"].find("DataItem")
+            assert (
+                slab.get("ItemType") == "HyperSlab"
+                and slab.get("Dimensions") == f"{n} 1 1"
+            )
+            assert slab.find("DataItem").text.split() == [
+                "0",
+                "0",
+                "1",
+                "1",
+                "1",
+                "1",
+                str(n),
+                "1",
+                "1",
+            ]
+    assert n_checked > 3 * 10
+
+
+def test_xdmf_refreshed_on_flush(tmp_path):
+    path = tmp_path / "run.h5"
+    w = RunWriter(path, SCENE)
+    assert (
+        ET.parse(tmp_path / "run.xdmf").getroot().find("Domain/Grid").findall("Grid")
+        == []
+    )
+    w.write_snapshot(0, 0.0, {"x": np.zeros((3, 2))})
+    w.flush()  # the run "crashes" here: the sidecar already describes snapshot 0
+    assert (
+        len(
+            ET.parse(tmp_path / "run.xdmf")
+            .getroot()
+            .find("Domain/Grid")
+            .findall("Grid")
+        )
+        == 1
+    )
+    assert not list(tmp_path.glob("*.tmp"))
+    w.write_snapshot(1, 0.5, {"x": np.zeros((3, 3))})
+    w.close()
+    w.close()
+    grids = (
+        ET.parse(tmp_path / "run.xdmf").getroot().find("Domain/Grid").findall("Grid")
+    )
+    assert grids[1].find("Geometry/DataItem").text.endswith("/snapshots/000001/x")
+    (tmp_path / "run.xdmf").unlink()
+    assert write_xdmf(path) == tmp_path / "run.xdmf"
+    assert (
+        len(
+            ET.parse(tmp_path / "run.xdmf")
+            .getroot()
+            .find("Domain/Grid")
+            .findall("Grid")
+        )
+        == 2
+    )
+
+
+def test_errors(tmp_path):
+    path = tmp_path / "run.h5"
+    with RunWriter(path, SCENE) as w:
+        with pytest.raises(ValueError, match=r"'rho'.*\(4,\).*\(5, 2\)"):
+            w.write_snapshot(0, 0.0, {"x": np.zeros((5, 2)), "rho": np.zeros(4)})
+        with pytest.raises(ValueError, match="'x'"):
+            w.write_snapshot(0, 0.0, {"rho": np.zeros(5)})
+        with pytest.raises(ValueError, match="'x'"):
+            w.write_snapshot(0, 0.0, {"x": np.zeros(5)})
+        with pytest.raises(ValueError, match="reserved"):
+            w.write_snapshot(
+                0,
+                0.0,
+                {
+                    "x": np.zeros((5, 2)),
+                    "v": np.zeros((5, 2)),
+                    "v_xyz": np.zeros((5, 3)),
+                },
+            )
+        with pytest.raises(TypeError, match="'name'"):
+            w.write_snapshot(
+                0, 0.0, {"x": np.zeros((5, 2)), "name": np.array(["a"] * 5)}
+            )
+        w.write_snapshot(0, 0.0, {"x": np.zeros((5, 2))})
+        with pytest.raises(ValueError, match="already written"):
+            w.write_snapshot(0, 1.0, {"x": np.zeros((5, 2))})
+        w.append_diagnostics({"a": [1.0], "b": [2.0]})
+        with pytest.raises(ValueError, match="equal length"):
+            w.append_diagnostics({"a": [1.0, 2.0], "b": [2.0]})
+        with pytest.raises(ValueError, match="differ"):
+            w.append_diagnostics({"a": [1.0]})
+        with pytest.raises(ValueError, match="equal length"):
+            w.write_table("t", {"a": np.zeros(3), "b": np.zeros(2)})
+    assert len(read_run(path).steps) == 1  # failed writes left nothing behind
+    with pytest.raises(FileExistsError, match="run.h5"):
+        RunWriter(path, SCENE)
+    with pytest.raises(TypeError, match="'bad'"):
+        RunWriter(tmp_path / "other.h5", SCENE, meta={"bad": [1, 2]})
+    RunWriter(path, "new", overwrite=True).close()
+    assert read_run(path).scene_toml == "new"

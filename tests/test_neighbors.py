@@ -1,0 +1,68 @@
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import box, stirred
+
+from awj_jax.neighbors import Domain, NeighborSearch
+from awj_jax.rollout import Runner
+
+
+def _pairs_from_list(nbrs, n):
+    idx = np.asarray(nbrs.idx)
+    return {(i, int(j)) for i in range(n) for j in idx[i] if j < n}
+
+
+def test_list_matches_brute_force_with_mixed_periodicity(x64):
+    rng = np.random.default_rng(0)
+    dom = Domain(box=(1.0, 0.6), periodic=(True, False))
+    search = NeighborSearch(dom, cutoff=0.08, skin=0.01)
+    x = jnp.asarray(rng.uniform([0, 0], [1.0, 0.6], size=(600, 2)))
+    nbrs = search.allocate(x)
+    d = np.asarray(dom.displacement(x[:, None, :], x[None, :, :]))
+    r = np.linalg.norm(d, axis=-1)
+    brute = {(i, j) for i, j in zip(*np.nonzero(r < 0.08)) if i != j}
+    listed = _pairs_from_list(nbrs, 600)
+    assert brute <= listed  # every true pair is in the list (the list may add skin pairs)
+    dl = np.array([r[i, j] for i, j in listed])
+    assert dl.max() < 0.09 + 1e-12
+
+
+def test_thin_plate_keeps_the_cell_list():
+    """A plate only 3 particles thick must not fall back to an O(N^2) candidate list."""
+    dom = Domain(box=(0.02, 3e-5), periodic=(False, False))
+    search = NeighborSearch(dom, cutoff=2.6e-5, skin=4e-6)
+    xs = np.arange(2000) * 1e-5 + 5e-6
+    x = jnp.asarray(np.stack(np.meshgrid(xs, [5e-6, 1.5e-5, 2.5e-5]), -1).reshape(-1, 2), jnp.float32)
+    nbrs = search.allocate(x)
+    assert nbrs.cell_list_fn is not None
+    assert nbrs.idx.shape[1] < 100  # not N wide
+    assert search.grid_box[1] >= 3 * (2.6e-5 + 4e-6)
+
+
+def test_too_thin_periodic_axis_is_a_clear_error():
+    with pytest.raises(ValueError, match="periodic axis 1"):
+        NeighborSearch(Domain(box=(1.0, 0.01), periodic=(False, True)), cutoff=0.01, skin=0.001)
+
+
+def test_overflow_is_detected_recovered_and_rerun_from_chunk_start(x64):
+    scene, prep = box(n=20)
+    model, mats = prep.built.model, prep.built.materials
+    parts = stirred(prep, amplitude=20.0, seed=5)
+    good_state, good_nbrs = prep.start(parts)
+
+    # A list with room for only 12 neighbours per particle (about 21 are needed).
+    runner = Runner(model, mats, chunk_steps=30)
+    sparse = runner.search.rebuild(parts.x, good_nbrs, max_occupancy=12)
+    assert sparse.idx.shape[1] == 12
+    from awj_jax.rollout import advance
+
+    _, overflowed, _ = advance(model, mats, good_state, sparse, 30, jnp.asarray(1.0))
+    assert bool(overflowed.did_buffer_overflow)  # jax-md flags it...
+
+    state, nbrs, _ = runner.run_chunk(good_state, sparse, 1.0)  # ...and the runner recovers
+    assert runner.reallocations >= 1
+    assert not bool(nbrs.did_buffer_overflow)
+    ref, _, _ = Runner(model, mats, chunk_steps=30).run_chunk(good_state, good_nbrs, 1.0)
+    np.testing.assert_allclose(np.asarray(state.particles.x), np.asarray(ref.particles.x), atol=1e-15)
+    np.testing.assert_allclose(np.asarray(state.particles.v), np.asarray(ref.particles.v), rtol=1e-10,
+                               atol=1e-10)

@@ -1,0 +1,71 @@
+"""Fixed wall particles hold a hydrostatic water column without leaking."""
+
+import numpy as np
+
+from awj_jax.config import parse_scene
+from awj_jax.simulate import prepare
+
+G = 1.0e6  # m/s^2: a strong artificial gravity so rho g H (2 MPa) stands well above the noise
+
+COLUMN = f"""
+name = "column"
+[domain]
+lower = [0.0, -2.0e-4]
+upper = [5.0e-4, 2.2e-3]
+periodic_x = true
+[discretisation]
+dx = 5.0e-5
+precision = "float64"
+[time]
+t_end = 2.0e-5
+chunk_steps = 200
+snapshots = 0
+[numerics]
+gravity = [0.0, {-G}]
+[[blocks]]
+material = "water"
+role = "wall"
+lower = [0.0, -2.0e-4]
+upper = [5.0e-4, 0.0]
+[[blocks]]
+material = "water"
+lower = [0.0, 0.0]
+upper = [5.0e-4, 2.0e-3]
+"""
+
+
+def _profile(scene, state):
+    p = state.particles
+    fluid = np.asarray(p.moving)
+    y = np.asarray(p.x[:, 1]) + scene.domain.lower[1]
+    pres = np.asarray(p.p)
+    top = y[fluid].max()
+    sel = fluid & (y < 0.75 * top) & (y > 2 * scene.h)
+    slope = -np.polyfit(y[sel], pres[sel], 1)[0]
+    near = fluid & (y < 2 * scene.discretisation.dx)
+    return y[fluid].min(), slope, pres[near].mean(), top
+
+
+def test_hydrostatic_column_on_wall(x64):
+    """Starting from rest at uniform density the column rings at period 4H/c
+    (5.4 us); averaged over the last two periods of 42 us the pressure is
+    hydrostatic, and no fluid particle crosses the wall surface at any time."""
+    scene = parse_scene(COLUMN)
+    prep = prepare(scene)
+    state, nbrs = prep.start()
+    samples = []
+    for _ in range(64):
+        state, nbrs, _ = prep.runner.run_chunk(state, nbrs, 1.0, 50)
+        ymin, slope, p_wall, top = _profile(scene, state)
+        assert ymin > 0.0  # no leak
+        samples.append((float(state.time), slope, p_wall, top))
+    t = np.array([s[0] for s in samples])
+    last = t > t[-1] - 2 * 4 * 2.0e-3 / 1480.0
+    slope = np.mean([s[1] for s, k in zip(samples, last) if k])
+    p_wall = np.mean([s[2] for s, k in zip(samples, last) if k])
+    top = samples[-1][3]
+    print(f"hydrostatic slope {slope:.4e} Pa/m vs rho g = {1000 * G:.4e} Pa/m; "
+          f"pressure next to wall {p_wall:.4e} Pa vs rho g H = {1000 * G * top:.4e} Pa")
+    assert abs(slope / (1000.0 * G) - 1.0) < 0.05
+    assert abs(p_wall / (1000.0 * G * top) - 1.0) < 0.05
+    assert int(state.particles.active.sum()) == state.particles.n
