@@ -79,7 +79,7 @@ class Numerics:
     viscosity: bool = spec(False, doc="physical (Newtonian) viscosity, Morris et al. 1997")
     gravity: tuple[float, float] = spec((0.0, 0.0), doc="body acceleration", units="m/s^2")
     skin_factor: float = spec(0.15, doc="neighbour skin / kernel support", min=0.0, max=2.0)
-    capacity_multiplier: float = spec(1.5, doc="neighbour list head-room", min=1.0, max=10.0)
+    capacity_multiplier: float = spec(1.25, doc="neighbour list head-room", min=1.0, max=10.0)
     shifting: float = spec(0.0, doc="particle shifting coefficient D (Lind 2012; 0: off; "
                            "enclosed/periodic flows only)", min=0.0, max=2.0)
     density_diffusion: float = spec(0.0, doc="delta-SPH density diffusion coefficient "
@@ -87,6 +87,8 @@ class Numerics:
     density: Literal["continuity", "summation"] = spec(
         "continuity", doc="density from the continuity equation, or by kernel summation "
         "(enclosed/periodic flows; summation is wrong at free surfaces)")
+    row_block: int = spec(-1, doc="rows per block of the pair passes (-1: auto = 4096 on CPU, all rows on "
+                          "GPU/TPU; 0: all rows)", min=-1)
     sort_every_chunks: int = spec(4, doc="reorder particles by cell every k chunks (0: never)",
                                   min=0)
 

@@ -34,6 +34,7 @@ class Model:
     shifting       particle-shifting coefficient D (0: off), physics/shifting.py
     density_diffusion  delta of Molteni & Colagrossi's density diffusion (0: off)
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
+    row_block      rows per block of the pair passes (0: all rows at once)
     """
 
     domain: Domain
@@ -53,6 +54,7 @@ class Model:
     shifting: float = 0.0
     density_diffusion: float = 0.0
     summation_density: bool = False
+    row_block: int = 0
 
     @property
     def kernel_fn(self):

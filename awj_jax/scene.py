@@ -57,6 +57,16 @@ def lattice(scene: Scene, block) -> np.ndarray:
     return lo + (pts + 0.5) * dx
 
 
+CPU_ROW_BLOCK = 4096  # keeps a block's (B, K) pair arrays in cache; measured best on 2-core x86
+
+
+def resolve_row_block(requested: int) -> int:
+    """-1 means: block rows on CPU (cache-bound), one block on accelerators."""
+    if requested >= 0:
+        return requested
+    return CPU_ROW_BLOCK if jax.default_backend() == "cpu" else 0
+
+
 def build_model(scene: Scene, has_walls: bool) -> Model:
     n = scene.numerics
     h = scene.h
@@ -81,6 +91,7 @@ def build_model(scene: Scene, has_walls: bool) -> Model:
         shifting=float(n.shifting),
         density_diffusion=float(n.density_diffusion),
         summation_density=n.density == "summation",
+        row_block=resolve_row_block(n.row_block),
     )
 
 

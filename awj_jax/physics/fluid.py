@@ -29,7 +29,7 @@ import jax.numpy as jnp
 
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import walls as walls_lib
-from awj_jax.physics.pairs import build_pairs
+from awj_jax.physics.pairs import build_pairs, map_rows
 from awj_jax.pytree import replace
 from awj_jax.state import Rates
 
@@ -38,77 +38,94 @@ def rates(model, materials, parts, idx):
     """Rates of change and the particles with updated p, c (and wall state).
 
     parts: Particles at the evaluation point; idx: (N, K) Dense neighbour index.
-    Returns (Rates, Particles).
+    Returns (Rates, Particles). Row-local passes run over blocks of
+    ``model.row_block`` rows (see :func:`~awj_jax.physics.pairs.map_rows`).
     """
-    pairs = build_pairs(model, parts.x, parts.active, idx)
+
+    def pairs_of(idx_b, rows):
+        return build_pairs(model, parts.x, parts.active, idx_b, rows)
+
     if model.summation_density:
-        parts = replace(parts, rho=summation_density(model, parts, pairs))
+        rho = map_rows(model.row_block, lambda ib, r: summation_density(model, parts, pairs_of(ib, r)), idx)
+        parts = replace(parts, rho=jnp.where(parts.moving, rho, parts.rho))
     p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
     parts = replace(parts, p=jnp.where(parts.wall, parts.p, p), c=c)
 
     v_visc = parts.v
     if model.walls:
-        p_w, rho_w, v_noslip = walls_lib.extrapolate(model, materials, parts, pairs)
-        parts = replace(parts, p=p_w, rho=rho_w)
-        v_visc = v_noslip
+        sums = map_rows(model.row_block, lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r)), idx)
+        parts, v_visc = walls_lib.apply(materials, parts, *sums)
+    mu = materials.viscosity[parts.mat] if model.viscosity else None
 
-    # Rows are evaluated only for moving particles; walls only act as partners.
-    mask = pairs.mask & parts.moving[:, None]
-    g = pairs.gather
-    mj = g(parts.mass)
-    rhoi, rhoj = parts.rho[:, None], g(parts.rho)
-    vij = parts.v[:, None, :] - g(parts.v)
-    vx = jnp.sum(vij * pairs.xij, axis=-1)  # v_ij . x_ij   (N, K)
-    fv = pairs.f * vx  # v_ij . grad_i W_ij
+    def block(idx_b, rows):
+        return _pair_terms(model, parts, pairs_of(idx_b, rows), v_visc, mu)
 
-    coef = parts.p[:, None] / rhoi**2 + g(parts.p) / rhoj**2
-    if model.artificial_viscosity:
-        h = model.h
-        phi = h * vx / (pairs.r2 + 0.01 * h * h)
-        cbar = 0.5 * (parts.c[:, None] + g(parts.c))
-        rhobar = 0.5 * (rhoi + rhoj)
-        pi = (-model.av_alpha * cbar * phi + model.av_beta * phi**2) / rhobar
-        coef = coef + jnp.where(vx < 0.0, pi, 0.0)
-
-    def msum(a):
-        m = mask.reshape(mask.shape + (1,) * (a.ndim - 2))
-        return jnp.sum(jnp.where(m, a, 0.0), axis=1)
-
-    drho = jnp.zeros_like(parts.rho) if model.summation_density else msum(mj * fv)
-    if model.density_diffusion > 0.0 and not model.summation_density:
-        # Molteni & Colagrossi (2009): + 2 delta h c sum_j V_j (rho_j - rho_i) (-x_ij . grad_i W_ij)/(r^2 + eta^2)
-        h = model.h
-        cbar = 0.5 * (parts.c[:, None] + g(parts.c))
-        psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + 0.01 * h * h)
-        drho = drho + model.density_diffusion * h * msum(cbar * mj / rhoj * psi)
-    dv = -msum((mj * coef * pairs.f)[..., None] * pairs.xij)
-    de = 0.5 * msum(mj * coef * fv)
-
-    if model.viscosity:
-        mu = materials.viscosity[parts.mat]
-        h = model.h
-        visc = mj * (mu[:, None] + g(mu)) * pairs.f * pairs.r2 / (rhoi * rhoj * (pairs.r2 + 0.01 * h * h))
-        vij_visc = parts.v[:, None, :] - g(v_visc)
-        dv = dv + msum(visc[..., None] * vij_visc)
-        de = de - 0.5 * msum(visc * jnp.sum(vij_visc * vij_visc, axis=-1))
-
+    dvx, dvy, drho, de, shift = map_rows(model.row_block, block, idx)
     if model.has_gravity:
-        dv = dv + jnp.asarray(model.gravity, dtype=dv.dtype)
-
+        dvx = dvx + model.gravity[0]
+        dvy = dvy + model.gravity[1]
     moving = parts.moving
     out = Rates(
-        dv=jnp.where(moving[:, None], dv, 0.0),
+        dv=jnp.where(moving[:, None], jnp.stack([dvx, dvy], axis=-1), 0.0),
         drho=jnp.where(moving, drho, 0.0),
         de=jnp.where(moving, de, 0.0),
-        shift=shifting_lib.shift(model, parts, pairs, mask) if model.shifting > 0.0 else None,
+        shift=shift,
     )
     return out, parts
 
 
+def _pair_terms(model, parts, pairs, v_visc, mu):
+    """Row sums of one block: (dvx, dvy, drho, de, shift or None), each (B,) / (B, 2)."""
+    # Rows are evaluated only for moving particles; walls only act as partners.
+    mask = pairs.mask & pairs.own(parts.moving)[:, None]
+    g, own = pairs.gather, pairs.own
+    h = model.h
+    eta2 = 0.01 * h * h
+    mj = jnp.where(mask, g(parts.mass), 0.0)  # masked once: every pair term carries m_j
+    rhoi, rhoj = own(parts.rho)[:, None], g(parts.rho)
+    du = pairs.diff(parts.v[:, 0])
+    dw = pairs.diff(parts.v[:, 1])
+    vx = du * pairs.dx + dw * pairs.dy  # v_ij . x_ij
+    fv = pairs.f * vx  # v_ij . grad_i W_ij
+
+    coef = own(parts.p)[:, None] / rhoi**2 + g(parts.p) / rhoj**2
+    if model.artificial_viscosity:
+        phi = h * vx / (pairs.r2 + eta2)
+        cbar = 0.5 * (own(parts.c)[:, None] + g(parts.c))
+        pi = (-model.av_alpha * cbar * phi + model.av_beta * phi**2) / (0.5 * (rhoi + rhoj))
+        coef = coef + jnp.where(vx < 0.0, pi, 0.0)
+
+    if model.summation_density:
+        drho = jnp.zeros_like(pairs.i, dtype=pairs.f.dtype)
+    else:
+        drho = jnp.sum(mj * fv, axis=1)
+        if model.density_diffusion > 0.0:
+            # Molteni & Colagrossi (2009): 2 delta h c sum_j V_j (rho_j - rho_i) (-x_ij . grad_i W_ij) / (r^2 + eta^2)
+            cbar = 0.5 * (own(parts.c)[:, None] + g(parts.c))
+            psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + eta2)
+            drho = drho + model.density_diffusion * h * jnp.sum(cbar * mj / rhoj * psi, axis=1)
+
+    a = mj * coef * pairs.f
+    dvx = -jnp.sum(a * pairs.dx, axis=1)
+    dvy = -jnp.sum(a * pairs.dy, axis=1)
+    de = 0.5 * jnp.sum(a * vx, axis=1)
+
+    if model.viscosity:
+        visc = mj * (own(mu)[:, None] + g(mu)) * pairs.f * pairs.r2 / (rhoi * rhoj * (pairs.r2 + eta2))
+        if model.walls:  # wall partners enter with their no-slip velocity
+            du = own(parts.v[:, 0])[:, None] - g(v_visc[:, 0])
+            dw = own(parts.v[:, 1])[:, None] - g(v_visc[:, 1])
+        dvx = dvx + jnp.sum(visc * du, axis=1)
+        dvy = dvy + jnp.sum(visc * dw, axis=1)
+        de = de - 0.5 * jnp.sum(visc * (du * du + dw * dw), axis=1)
+
+    shift = shifting_lib.shift(model, parts, pairs, mask) if model.shifting > 0.0 else None
+    return dvx, dvy, drho, de, shift
+
+
 def summation_density(model, parts, pairs):
-    """rho_i = m_i W(0) + sum_j m_j W_ij over moving neighbours, (N,); walls keep theirs."""
+    """rho_i = m_i W(0) + sum_j m_j W_ij over moving neighbours, (B,)."""
     w = model.kernel_fn.w(pairs.r2, model.h)
     use = pairs.mask & pairs.gather(parts.moving)
     w0 = model.kernel_fn.w(jnp.zeros((), pairs.r2.dtype), model.h)
-    rho = parts.mass * w0 + jnp.sum(jnp.where(use, pairs.gather(parts.mass) * w, 0.0), axis=1)
-    return jnp.where(parts.moving, rho, parts.rho)
+    return pairs.own(parts.mass) * w0 + jnp.sum(jnp.where(use, pairs.gather(parts.mass) * w, 0.0), axis=1)

@@ -23,15 +23,15 @@ ANTI_CLUMP_R = 0.2
 
 
 def shift(model, parts, pairs, mask):
-    """Per-step position correction (N, 2) [m] for moving particles."""
+    """Per-step position correction (B, 2) [m] for the moving particles of a row block."""
     h = model.h
     w = model.kernel_fn.w(pairs.r2, h)
     w_dx = model.kernel_fn.w(jnp.asarray(model.dx**2, dtype=pairs.r2.dtype), h)
     vol = pairs.gather(parts.mass / parts.rho)
-    weight = vol * (1.0 + ANTI_CLUMP_R * (w / w_dx) ** 4) * pairs.f
-    grad_c = jnp.sum(jnp.where(mask[..., None], weight[..., None] * pairs.xij, 0.0), axis=1)
+    weight = jnp.where(mask, vol * (1.0 + ANTI_CLUMP_R * (w / w_dx) ** 4) * pairs.f, 0.0)
+    grad_c = jnp.stack([jnp.sum(weight * pairs.dx, axis=1), jnp.sum(weight * pairs.dy, axis=1)], axis=-1)
     dr = -model.shifting * h * h * grad_c
     norm = jnp.linalg.norm(dr, axis=-1, keepdims=True)
     limit = MAX_SHIFT * h
     dr = dr * jnp.minimum(1.0, limit / jnp.maximum(norm, 1e-30))
-    return jnp.where(parts.moving[:, None], dr, 0.0)
+    return jnp.where(pairs.own(parts.moving)[:, None], dr, 0.0)

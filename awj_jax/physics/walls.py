@@ -16,44 +16,45 @@ fluid from leaking through.
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax.numpy as jnp
 
 from awj_jax import eos as eos_lib
 
 
-def extrapolate(model, materials, parts, pairs):
-    """Return (p_w, rho_w, v_noslip), each for all N rows (used on walls only).
+def shepard(model, parts, pairs):
+    """Row-local sums for wall rows: (p_w, e_w, v_noslip_x, v_noslip_y), each (B,).
 
-    Shapes: (N,), (N,), (N, 2). Rows that are not walls keep their own values.
+    Rows that are not walls, or walls with no fluid in reach, get zeros.
     """
     w = model.kernel_fn.w(pairs.r2, model.h)
-    fluid_j = ~pairs.gather(parts.wall)
-    use = pairs.mask & fluid_j & parts.wall[:, None]
-    wsum = jnp.sum(jnp.where(use, w, 0.0), axis=1)
-    pj = pairs.gather(parts.p)
-    rhoj = pairs.gather(parts.rho)
-    vj = pairs.gather(parts.v)
-    ej = pairs.gather(parts.e)
-    num = jnp.sum(jnp.where(use, pj * w, 0.0), axis=1)
+    use = pairs.mask & ~pairs.gather(parts.wall) & pairs.own(parts.wall)[:, None]
+    w = jnp.where(use, w, 0.0)
+    wsum = jnp.sum(w, axis=1)
+    num = jnp.sum(pairs.gather(parts.p) * w, axis=1)
     if model.has_gravity:
-        g = jnp.asarray(model.gravity, dtype=parts.x.dtype)
-        gx = jnp.sum(pairs.xij * g, axis=-1)
-        num = num + jnp.sum(jnp.where(use, rhoj * gx * w, 0.0), axis=1)
-    safe = jnp.where(wsum > 0.0, wsum, 1.0)
+        gx, gy = model.gravity
+        num = num + jnp.sum(pairs.gather(parts.rho) * (gx * pairs.dx + gy * pairs.dy) * w, axis=1)
     has = wsum > 0.0
-    p_w = jnp.where(has, num / safe, 0.0)
-    e_w = jnp.where(has, jnp.sum(jnp.where(use, ej * w, 0.0), axis=1) / safe, 0.0)
-    v_avg = jnp.sum(jnp.where(use[..., None], vj * w[..., None], 0.0), axis=1) / safe[:, None]
-    v_noslip = jnp.where(has[:, None], -v_avg, 0.0)
+    inv = jnp.where(has, 1.0 / jnp.where(has, wsum, 1.0), 0.0)
+    return (num * inv,
+            jnp.sum(pairs.gather(parts.e) * w, axis=1) * inv,
+            -jnp.sum(pairs.gather(parts.v[:, 0]) * w, axis=1) * inv,
+            -jnp.sum(pairs.gather(parts.v[:, 1]) * w, axis=1) * inv)
 
+
+def apply(materials, parts, p_w, e_w, vx, vy):
+    """Wall particles with their extrapolated pressure and EOS-consistent density.
+
+    Returns (Particles, v_noslip (N, 2)); rows that are not walls are unchanged.
+    """
     mat = parts.mat
     rho0 = materials.rho0[mat]
     c0 = materials.c0[mat]
     guess = rho0 * (1.0 + p_w / (rho0 * c0**2))
     rho_w = eos_lib.density_from_pressure(materials.pressure_fn(mat), p_w, e_w, guess, c0)
     iswall = parts.wall
-    return (
-        jnp.where(iswall, p_w, parts.p),
-        jnp.where(iswall, rho_w, parts.rho),
-        jnp.where(iswall[:, None], v_noslip, parts.v),
-    )
+    v_noslip = jnp.where(iswall[:, None], jnp.stack([vx, vy], axis=-1), parts.v)
+    parts = dataclasses.replace(parts, p=jnp.where(iswall, p_w, parts.p), rho=jnp.where(iswall, rho_w, parts.rho))
+    return parts, v_noslip
