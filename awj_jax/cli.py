@@ -37,7 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true", help="print one JSON object per case")
     v.add_argument("--list", action="store_true", help="list the cases")
     v.add_argument("--all", action="store_true", help="run every case")
-    v.add_argument("--markdown", help="with --all: write the results table to this file")
+    v.add_argument("--markdown", help="write the results table to this file (between the validation "
+                   "markers if the file has them, e.g. README.md)")
     return p
 
 
@@ -77,7 +78,7 @@ def _cmd_scenes(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from awj_jax.validation import list_cases, markdown_table, run_case
+    from awj_jax.validation import list_cases, run_case, write_markdown
 
     if args.list:
         for name, desc in list_cases().items():
@@ -100,7 +101,8 @@ def _cmd_validate(args) -> int:
         else:
             print(r.summary())
     if args.markdown:
-        Path(args.markdown).write_text(markdown_table(results))
+        cmd = "awj validate " + ("--all" if args.all else args.case) + "".join(f" --set {o}" for o in args.overrides)
+        write_markdown(args.markdown, results, cmd)
     return 0 if all(r.passed for r in results) else 1
 
 

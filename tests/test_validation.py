@@ -27,3 +27,16 @@ def test_taylor_green_decay():
     print(r.summary())
     assert r.passed, r.summary()
     assert "| taylor-green |" in markdown_table([r])
+
+
+def test_markdown_table_replaces_only_the_marked_block(tmp_path):
+    from awj_jax.validation import BEGIN, END, CaseResult, write_markdown
+
+    r = CaseResult.compare("demo", "thing", 1.02, 1.0, 0.05, particles=10, steps=5, wall_s=0.1, units="Pa")
+    assert r.passed and abs(r.rel_error - 0.02) < 1e-12
+    f = tmp_path / "README.md"
+    f.write_text(f"intro\n{BEGIN}\nold\n{END}\noutro\n")
+    write_markdown(f, [r], "awj validate --all")
+    text = f.read_text()
+    assert text.startswith("intro\n") and text.endswith("outro\n") and "old" not in text
+    assert "| demo | thing | 1.02 Pa | 1 Pa | 2.00 % | 5 % | pass |" in text
