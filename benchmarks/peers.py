@@ -229,8 +229,9 @@ def pysph_versions() -> dict:
 # --------------------------------------------------------------------------- PySPH
 
 
-def _pysph_cmd(nx: int, steps: int, outdir: Path, with_output: bool) -> list[str]:
-    cmd = [str(VENV_PYSPH), "run", "taylor_green", "--nx", str(nx), "--max-steps", str(steps), "--openmp"]
+def _pysph_cmd(nx: int, steps: int | None, outdir: Path, with_output: bool, tf: float | None = None) -> list[str]:
+    cmd = [str(VENV_PYSPH), "run", "taylor_green", "--nx", str(nx), "--openmp"]
+    cmd += ["--tf", str(tf)] if tf is not None else ["--max-steps", str(steps)]
     if with_output:
         # dumps only at step 0 and at the final step (the solver always writes those two)
         cmd += ["--pfreq", str(10**9)]
@@ -275,12 +276,13 @@ def run_pysph(
     with_output: bool = False,
     threads: int | None = None,
     quiet_wait: float = 0.0,
+    tf: float | None = None,
 ) -> dict:
     outdir = RUNS / label
     if outdir.exists():
         shutil.rmtree(outdir)  # its log is opened in append mode
     outdir.mkdir(parents=True)
-    cmd = _pysph_cmd(nx, steps, outdir, with_output)
+    cmd = _pysph_cmd(nx, steps, outdir, with_output, tf)
     log(f"PySPH {label}: " + " ".join(cmd))
     env = dict(os.environ)
     if threads:
@@ -348,10 +350,10 @@ print(json.dumps(out))
 """
 
 
-def pysph_accuracy(nx: int, steps: int, threads: int | None = None, quiet_wait: float = 0.0) -> dict:
-    res = run_pysph(
-        nx, steps, f"nx{nx}_s{steps}_accuracy", with_output=True, threads=threads, quiet_wait=quiet_wait
-    )
+def pysph_accuracy(nx: int, steps: int | None, threads: int | None = None, quiet_wait: float = 0.0,
+                   tf: float | None = None) -> dict:
+    label = f"nx{nx}_tf{tf}_accuracy" if tf is not None else f"nx{nx}_s{steps}_accuracy"
+    res = run_pysph(nx, steps, label, with_output=True, threads=threads, quiet_wait=quiet_wait, tf=tf)
     outdir = RUNS / res["label"]
     r = subprocess.run(
         [str(VENV_PY), "-c", _ACCURACY_CODE, str(outdir), str(RE_NUMBER)], capture_output=True, text=True
@@ -371,9 +373,10 @@ def pysph_accuracy(nx: int, steps: int, threads: int | None = None, quiet_wait: 
 # --------------------------------------------------------------------------- ours
 
 
-def run_ours(nx: int, steps: int, dtype: str, quiet_wait: float = 0.0) -> dict:
+def run_ours(nx: int, steps: int | None, dtype: str, quiet_wait: float = 0.0, t_end: float = 2.0) -> dict:
     """Our Taylor-Green via awj_jax.validation.taylor_green.run_taylor_green."""
-    cmd = f"awj_jax.validation.taylor_green.run_taylor_green(nx={nx}, steps={steps}, dtype={dtype!r})"
+    cmd = (f"awj_jax.validation.taylor_green.run_taylor_green(nx={nx}, steps={steps}, dtype={dtype!r}, "
+           f"t_end={t_end})")
     if str(REPO) not in sys.path:
         sys.path.insert(0, str(REPO))
     try:
@@ -387,7 +390,7 @@ def run_ours(nx: int, steps: int, dtype: str, quiet_wait: float = 0.0) -> dict:
     load = _loadavg1()
     t0 = time.perf_counter()
     try:
-        out = run_taylor_green(nx=nx, steps=steps, dtype=dtype)
+        out = run_taylor_green(nx=nx, steps=steps, dtype=dtype, t_end=t_end)
     except Exception as exc:
         msg = f"run_taylor_green raised {type(exc).__name__}: {exc}"
         log(msg)
@@ -498,6 +501,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--skip-ours", action="store_true", help="run the PySPH side only")
     ap.add_argument("--skip-accuracy", action="store_true", help="skip PySPH's extra run with output")
     ap.add_argument("--out", type=Path, default=OUT_JSON, help=f"JSON output (default {OUT_JSON})")
+    ap.add_argument("--accuracy-nx", type=int, nargs="*", default=[50, 100],
+                    help="also run both codes to t = --accuracy-tf at these nx and compare decay errors "
+                    "and time to solution (default 50 100; none to skip)")
+    ap.add_argument("--accuracy-tf", type=float, default=2.0)
     args = ap.parse_args(argv)
 
     setup_pysph_venv()
@@ -616,6 +623,24 @@ def main(argv: list[str] | None = None) -> int:
     if ours.get("t_end") is not None and pysph.get("t_end"):
         same_t = abs(ours["t_end"] - pysph["t_end"]) <= 0.01 * pysph["t_end"]
 
+    # Accuracy at equal physical time: both codes to t = tf, each with its own dt.
+    accuracy = []
+    for anx in args.accuracy_nx:
+        pa = pysph_accuracy(anx, None, args.pysph_threads, args.quiet_wait, tf=args.accuracy_tf)
+        oa = {} if args.skip_ours else run_ours(anx, None, args.dtype, args.quiet_wait, t_end=args.accuracy_tf)
+        entry = {
+            "nx": anx, "particles": anx * anx, "t_end": args.accuracy_tf,
+            "pysph": {k: pa.get(k) for k in ("decay_rel_error", "t_end", "count", "dt", "run_s", "max_speed",
+                                             "max_speed_exact", "command")},
+            "awj_jax": {k: oa.get(k) for k in ("decay_rel_error", "t_end", "steps", "wall_s",
+                                               "particle_steps_per_s", "command")},
+        }
+        if pa.get("run_s") and oa.get("wall_s"):
+            entry["time_to_solution_ratio_pysph_over_awj"] = pa["run_s"] / oa["wall_s"]
+        accuracy.append(entry)
+        log(f"accuracy nx={anx}: PySPH decay error {pa.get('decay_rel_error')}, {pa.get('run_s')} s; "
+            f"awj_jax {oa.get('decay_rel_error')}, {oa.get('wall_s')} s")
+
     report = {
         "benchmark": "taylor_green_2d",
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -625,6 +650,7 @@ def main(argv: list[str] | None = None) -> int:
         "awj_jax": ours,
         "ratio_awj_over_pysph": ratio,
         "same_t_end": same_t,
+        "accuracy_at_equal_time": accuracy,
         "reproduce": "/work/venv/bin/python benchmarks/peers.py "
         f"--nx {args.nx} --steps {args.steps} --repeats {args.repeats}",
     }
