@@ -10,7 +10,8 @@ XLA on CPU vectorises those several times better than (N, K, 2) arrays.
 Row blocks: :func:`map_rows` evaluates a row-local function over blocks of B
 rows (``lax.map``), so the (B, K) intermediates stay in cache instead of
 streaming (N, K) arrays through memory; with B = 0 it is one block. Results
-do not depend on B (each row's sum is the same computation).
+do not depend on B beyond round-off (each row's sum is the same computation,
+vectorised differently).
 """
 
 from __future__ import annotations
