@@ -142,7 +142,8 @@ class Runner:
                 return new, new_nbrs, diags
             # Rerun from the chunk's start state with more room.
             self.reallocations += 1
-            self.extra_capacity += max(8, int(0.5 * nbrs.idx.shape[1]))
+            # Grow by 3/4 of the current width: each reallocation recompiles the chunk.
+            self.extra_capacity += max(8, int(0.75 * nbrs.idx.shape[1]))
             nbrs = self.allocate(state.particles.x)
 
     def run(self, state, nbrs, t_end: float, max_steps: int | None = None, writer=None,
@@ -165,7 +166,9 @@ class Runner:
         start_steps = int(state.step)
         wall = 0.0
         chunks = 0
-        while float(state.time) < t_end * (1 - 1e-12) and (
+        # Time is carried in the run's precision: compare with a float32-sized tolerance.
+        tol = 1e-6
+        while float(state.time) < t_end * (1 - tol) and (
                 max_steps is None or int(state.step) - start_steps < max_steps):
             n_chunk = self.chunk_steps
             if max_steps is not None:
@@ -194,7 +197,7 @@ class Runner:
             state = new
             chunks += 1
             crossed = next_snap
-            while next_snap < len(snap_times) and float(state.time) >= snap_times[next_snap] * (1 - 1e-9):
+            while next_snap < len(snap_times) and float(state.time) >= snap_times[next_snap] * (1 - tol):
                 next_snap += 1
             if next_snap > crossed:
                 write(state)  # one per chunk at most: snapshots fall on chunk ends
@@ -205,6 +208,8 @@ class Runner:
                 bar.set_postfix(step=int(state.step), dt=f"{float(state.dt):.3g}")
             if taken == 0:
                 break
+        if snapshots:
+            write(state)  # the final state, if the last chunk did not end on a snapshot time
         if bar is not None:
             bar.close()
         all_diags = {k: np.concatenate([r[k] for r in diag_rows]) for k in diag_rows[0]} if diag_rows else {}
