@@ -7,9 +7,10 @@ Two scenes at ~5k, ~20k and ~80k particles, float32 and float64:
 * ``taylor-green``: the Taylor-Green validation scene (linear EOS, Morris
   viscosity, density diffusion, shifting), nx^2 particles.
 
-Each point compiles and warms up one chunk, then times ``--steps`` steps
-through the runner (neighbour-list updates and rebuilds included, because a
-real run pays for them). Writes ``benchmarks/results/throughput.json``.
+Each point compiles and warms up one chunk, runs ``--steps`` steps once to
+settle the neighbour-list capacity, then times the same steps again from the
+same state (neighbour-list updates and rebuilds included, because a real
+run pays for them; compilation excluded). Writes ``benchmarks/results/throughput.json``.
 
     python benchmarks/throughput.py [--steps 200] [--sizes 5000 20000 80000]
 """
@@ -72,11 +73,27 @@ def one_point(scene_name: str, target: int, dtype: str, steps: int) -> dict:
     state, nbrs, _ = prep.runner.run_chunk(state, nbrs, 1.0)  # compile + warm-up
     jax.block_until_ready(state)
     compile_s = time.perf_counter() - t0
+    # A first pass settles the neighbour-list capacity (a reallocation recompiles
+    # the chunk); the timed pass reruns the same steps from the same state with
+    # that capacity, so it measures stepping, neighbour updates and rebuilds only.
+    first = prep.runner.run(state, nbrs, t_end=1.0, max_steps=steps)
+    nbrs = prep.runner.allocate(state.particles.x)
     res = prep.runner.run(state, nbrs, t_end=1.0, max_steps=steps)
     return {"scene": scene_name, "precision": dtype, "particles": res.particles, "steps": res.steps,
             "wall_s": res.wall_s, "particle_steps_per_s": res.particle_steps_per_s,
             "neighbors_per_particle_capacity": int(nbrs.idx.shape[1]), "compile_and_warmup_s": compile_s,
-            "reallocations": res.reallocations}
+            "reallocations_first_pass": first.reallocations,
+            "reallocations_timed": res.reallocations - first.reallocations}
+
+
+def markdown(report: dict) -> str:
+    """Markdown table of a throughput report (for the README)."""
+    m = report["machine"]
+    lines = [f"Machine: {m['cpu']} ({m['cores']} cores), {m['backend']}, jax {m['jax']}.", "",
+             "| scene | precision | particles | M particle-steps/s |", "|---|---|---|---|"]
+    for p in report["points"]:
+        lines.append(f"| {p['scene']} | {p['precision']} | {p['particles']} | {p['particle_steps_per_s'] / 1e6:.3f} |")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -87,7 +104,11 @@ def main(argv=None) -> int:
     ap.add_argument("--precisions", nargs="+", default=["float32", "float64"])
     ap.add_argument("--out", default=str(RESULTS / "throughput.json"))
     ap.add_argument("--point", nargs=4, metavar=("SCENE", "SIZE", "DTYPE", "STEPS"), help=argparse.SUPPRESS)
+    ap.add_argument("--markdown", action="store_true", help="print the table of an existing --out JSON and exit")
     args = ap.parse_args(argv)
+    if args.markdown:
+        print(markdown(json.loads(Path(args.out).read_text())), end="")
+        return 0
     if args.point:  # child process: one measurement, JSON on stdout
         scene, size, dtype, steps = args.point
         print(json.dumps(one_point("water-jet" if scene == "water" else scene, int(size), dtype, int(steps))))

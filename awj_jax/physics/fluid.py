@@ -6,11 +6,11 @@ grad_i W_ij = F_ij x_ij):
   continuity   d rho_i/dt = sum_j m_j v_ij . grad_i W_ij
   momentum     d v_i/dt   = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) grad_i W_ij
                             + sum_j m_j (mu_i + mu_j) (x_ij . grad_i W_ij)
-                                    / (rho_i rho_j (r_ij^2 + 0.01 h^2)) v_ij      (Morris 1997)
+                                    / (rho_i rho_j (r_ij^2 + 0.001 h^2)) v_ij     (Morris 1997)
                             + g
   energy       d e_i/dt   = 1/2 sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2 + Pi_ij) v_ij . grad_i W_ij
                             - 1/2 sum_j m_j (mu_i + mu_j) (x_ij . grad_i W_ij)
-                                    / (rho_i rho_j (r_ij^2 + 0.01 h^2)) |v_ij|^2
+                                    / (rho_i rho_j (r_ij^2 + 0.001 h^2)) |v_ij|^2
 
 with Monaghan's artificial viscosity, for v_ij . x_ij < 0,
   Pi_ij = (-alpha cbar phi + beta phi^2) / rhobar,
@@ -32,6 +32,8 @@ from awj_jax.physics import walls as walls_lib
 from awj_jax.physics.pairs import build_pairs, map_rows
 from awj_jax.pytree import replace
 from awj_jax.state import Rates
+
+VISCOUS_ETA2 = 1e-3  # eta^2 / h^2 in the Morris viscous term
 
 
 def rates(model, materials, parts, idx):
@@ -111,7 +113,9 @@ def _pair_terms(model, parts, pairs, v_visc, mu):
     de = 0.5 * jnp.sum(a * vx, axis=1)
 
     if model.viscosity:
-        visc = mj * (own(mu)[:, None] + g(mu)) * pairs.f * pairs.r2 / (rhoi * rhoj * (pairs.r2 + eta2))
+        # eta^2 regularises r -> 0 only; 0.01 h^2 (Monaghan's AV value) would damp the
+        # nearest-neighbour weight by ~2 % at h = 1.5 dx and bias the viscosity low.
+        visc = mj * (own(mu)[:, None] + g(mu)) * pairs.f * pairs.r2 / (rhoi * rhoj * (pairs.r2 + VISCOUS_ETA2 * h * h))
         if model.walls:  # wall partners enter with their no-slip velocity
             du = own(parts.v[:, 0])[:, None] - g(v_visc[:, 0])
             dw = own(parts.v[:, 1])[:, None] - g(v_visc[:, 1])
