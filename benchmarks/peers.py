@@ -90,6 +90,8 @@ import sys
 import time
 from pathlib import Path
 
+from machine import cpu_model
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 VENV = HERE / ".venv-pysph"
@@ -412,14 +414,7 @@ def run_ours(nx: int, steps: int | None, dtype: str, quiet_wait: float = 0.0, t_
 
 
 def machine_info() -> dict:
-    cpu = "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     info = {
         "platform": platform.platform(),
         "cpu_model": cpu,

@@ -20,12 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from machine import basic_info
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -33,16 +33,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 def machine_info() -> dict:
     import jax
 
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(),
-            "python": sys.version.split()[0], "jax": jax.__version__, "backend": jax.default_backend(),
+    return {**basic_info(), "jax": jax.__version__, "backend": jax.default_backend(),
             "devices": [str(d) for d in jax.devices()]}
 
 
