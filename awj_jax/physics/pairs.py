@@ -81,12 +81,14 @@ def build_pairs(model, x, active, idx, rows) -> Pairs:
 def map_rows(block: int, fn, idx):
     """Apply ``fn(idx_block (B,K), rows (B,)) -> pytree of (B, ...)`` over all N rows.
 
-    Returns the pytree with leading dimension N. ``block`` = 0 or >= N: one call.
+    Returns the pytree with leading dimension N. ``block`` = 0 or >= N: one call;
+    otherwise ceil(N / block) blocks of equal size (at most ``block`` rows).
     """
     n, k = idx.shape
     if block <= 0 or block >= n:
         return fn(idx, jnp.arange(n, dtype=idx.dtype))
     nb = -(-n // block)
+    block = -(-n // nb)  # balanced blocks: at most nb - 1 padding rows
     pad = nb * block - n
     idx_b = jnp.concatenate([idx, jnp.full((pad, k), n, idx.dtype)]).reshape(nb, block, k)
     rows = jnp.minimum(jnp.arange(nb * block, dtype=idx.dtype), n - 1).reshape(nb, block)
