@@ -90,7 +90,7 @@ def step(model, materials, state: SimState, nbrs):
     # interacting; it keeps its mass, and its slot, for the bookkeeping.
     active = parts.active & ~(m & model.domain.outside(x))
     half = replace(parts, x=x, active=active)
-    nbrs = model.search.update(x, nbrs)
+    nbrs = model.search.update(x, nbrs, active)
     # Seed s2.6: advance rho, v, e half a step with the old rates so that they
     # are consistent with the new positions when the new rates are evaluated.
     predicted = _kick(half, state.rates, 0.5 * dt)

@@ -35,6 +35,7 @@ class Model:
     density_diffusion  delta of Molteni & Colagrossi's density diffusion (0: off)
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
     row_block      rows per block of the pair passes (0: all rows at once)
+    parking        neighbour-list parking slots for inactive particles (N; 0: none)
     """
 
     domain: Domain
@@ -55,6 +56,7 @@ class Model:
     density_diffusion: float = 0.0
     summation_density: bool = False
     row_block: int = 0
+    parking: int = 0
 
     @property
     def kernel_fn(self):
@@ -74,4 +76,4 @@ class Model:
 
     @property
     def search(self) -> NeighborSearch:
-        return NeighborSearch(self.domain, self.cutoff, self.skin, self.capacity_multiplier)
+        return NeighborSearch(self.domain, self.cutoff, self.skin, self.capacity_multiplier, self.parking)

@@ -8,6 +8,11 @@
   last build. ``nbrs.did_buffer_overflow`` records an overflow, which the
   runner turns into a reallocation and a rerun of the chunk.
 
+Inactive particles (outflow, eroded) must not crowd the cells at the box
+edge: with ``parking = N`` the grid box gets a parking strip beyond one
+non-periodic side, and each inactive particle sits alone in its own parking
+cell, a cell away from the domain, where it meets no one.
+
 Thin domains: jax-md silently drops its cell list (and becomes O(N^2)) when a
 box side is shorter than three cells. Non-periodic sides are padded here to at
 least three cells (positions are clipped into the padded box, distances are
@@ -61,12 +66,14 @@ class NeighborSearch:
     cutoff  interaction radius (kernel support 2h) [m]
     skin    extra radius; rebuild when a particle moved more than skin/2 [m]
     capacity_multiplier  head-room on allocation (jax-md's multiplier)
+    parking  number of parking slots for inactive particles (N, or 0: none)
     """
 
     domain: Domain
     cutoff: float
     skin: float
     capacity_multiplier: float = 1.5
+    parking: int = 0
 
     def __post_init__(self):
         cell = self.cutoff + self.skin
@@ -79,33 +86,68 @@ class NeighborSearch:
                 )
 
     @property
-    def grid_box(self) -> np.ndarray:
-        """Box handed to jax-md: non-periodic sides padded to >= 3 cells."""
+    def _parking_axis(self) -> int | None:
+        if self.parking <= 0:
+            return None
+        free = [a for a in (1, 0) if not self.domain.periodic[a]]
+        return free[0] if free else None  # fully periodic: nothing can leave
+
+    def _padded_box(self) -> np.ndarray:
         cell = self.cutoff + self.skin
         return np.array([
             length if per else max(length, CELL_MARGIN * cell) * 1.0001
             for length, per in zip(self.domain.box, self.domain.periodic)
         ])
 
+    def _parking_layout(self):
+        """(axis, columns, strip start) of the parking lot."""
+        axis = self._parking_axis
+        cell = (self.cutoff + self.skin) * 1.0001
+        box = self._padded_box()
+        cols = max(1, int(box[1 - axis] // cell))
+        return axis, cols, box[axis] + cell
+
+    @property
+    def grid_box(self) -> np.ndarray:
+        """Box handed to jax-md: non-periodic sides padded to >= 3 cells, plus
+        the parking strip if there is one."""
+        box = self._padded_box()
+        if self._parking_axis is not None:
+            axis, cols, start = self._parking_layout()
+            rows = -(-self.parking // cols)
+            box[axis] = start + (rows + 1) * (self.cutoff + self.skin) * 1.0001
+        return box
+
     @property
     def fns(self) -> partition.NeighborListFns:
         return _neighbor_fns(self)
 
-    def grid_positions(self, x):
-        """Positions as the cell list sees them: wrapped / clipped into its box."""
+    def grid_positions(self, x, active=None):
+        """Positions as the cell list sees them: wrapped / clipped into its box,
+        inactive particles (if ``active`` (N,) is given) in their parking cells."""
         x = self.domain.wrap(x)
-        hi = jnp.asarray(self.grid_box, dtype=x.dtype) * (1.0 - 1e-6)
-        return jnp.clip(x, 0.0, hi)
+        hi = jnp.asarray(self._padded_box(), dtype=x.dtype) * (1.0 - 1e-6)
+        x = jnp.clip(x, 0.0, hi)
+        if active is None or self._parking_axis is None:
+            return x
+        axis, cols, start = self._parking_layout()
+        cell = (self.cutoff + self.skin) * 1.0001
+        k = jnp.arange(x.shape[0])
+        across = (k % cols + 0.5) * cell
+        along = start + (k // cols + 0.5) * cell
+        parked = jnp.stack([along, across] if axis == 0 else [across, along], axis=-1).astype(x.dtype)
+        return jnp.where(active[:, None], x, parked)
 
-    def allocate(self, x, extra_capacity: int = 0) -> partition.NeighborList:
+    def allocate(self, x, extra_capacity: int = 0, active=None) -> partition.NeighborList:
         """Allocate a list for positions ``x`` (N,2). Not jit-able."""
-        return self.fns.allocate(self.grid_positions(x), extra_capacity=extra_capacity)
+        return self.fns.allocate(self.grid_positions(x, active), extra_capacity=extra_capacity)
 
-    def update(self, x, nbrs):
+    def update(self, x, nbrs, active=None):
         """Update inside jit; rebuilds only when the skin is exhausted."""
-        return nbrs.update(self.grid_positions(x))
+        return nbrs.update(self.grid_positions(x, active))
 
-    def rebuild(self, x, nbrs, max_occupancy: int | None = None, cell_capacity: int | None = None):
+    def rebuild(self, x, nbrs, max_occupancy: int | None = None, cell_capacity: int | None = None,
+                active=None):
         """Force a rebuild at ``x``, optionally with new static capacities.
 
         Used to give every member of a batch the same capacities and to
@@ -120,7 +162,7 @@ class NeighborSearch:
             changes["max_occupancy"] = k
         if cell_capacity is not None and nbrs.cell_list_capacity is not None:
             changes["cell_list_capacity"] = int(cell_capacity)
-        xg = self.grid_positions(x)
+        xg = self.grid_positions(x, active)
         far = xg + 0.5 * jnp.asarray(self.grid_box, dtype=xg.dtype)
         nbrs = dataclasses.replace(nbrs, reference_position=far, **changes)
         return nbrs.update(xg)

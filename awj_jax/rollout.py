@@ -59,7 +59,7 @@ def advance(model, materials, state, nbrs, n_steps: int, t_end):
 def _sort(search, state, nbrs):
     order = search.cell_order(state.particles.x)
     state = state.permute(order)
-    return state, search.rebuild(state.particles.x, nbrs)
+    return state, search.rebuild(state.particles.x, nbrs, active=state.particles.active)
 
 
 def nonfinite_report(state: SimState) -> dict | None:
@@ -123,12 +123,12 @@ class Runner:
         self.extra_capacity = 0
         self.reallocations = 0
 
-    def allocate(self, x):
-        return self.search.allocate(x, extra_capacity=self.extra_capacity)
+    def allocate(self, x, active=None):
+        return self.search.allocate(x, extra_capacity=self.extra_capacity, active=active)
 
     def initial_state(self, parts):
         """(SimState, nbrs) at t = 0 for particles ``parts``."""
-        nbrs = self.allocate(parts.x)
+        nbrs = self.allocate(parts.x, parts.active)
         state = jax.jit(integrate.init_state, static_argnums=0)(self.model, self.materials, parts, nbrs)
         return state, nbrs
 
@@ -144,7 +144,7 @@ class Runner:
             self.reallocations += 1
             # Grow by 3/4 of the current width: each reallocation recompiles the chunk.
             self.extra_capacity += max(8, int(0.75 * nbrs.idx.shape[1]))
-            nbrs = self.allocate(state.particles.x)
+            nbrs = self.allocate(state.particles.x, state.particles.active)
 
     def run(self, state, nbrs, t_end: float, max_steps: int | None = None, writer=None,
             snapshots: int = 0, origin=(0.0, 0.0), progress: bool = False) -> RunResult:

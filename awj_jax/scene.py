@@ -67,7 +67,7 @@ def resolve_row_block(requested: int) -> int:
     return CPU_ROW_BLOCK if jax.default_backend() == "cpu" else 0
 
 
-def build_model(scene: Scene, has_walls: bool) -> Model:
+def build_model(scene: Scene, has_walls: bool, n_particles: int = 0) -> Model:
     n = scene.numerics
     h = scene.h
     size = scene.domain.size
@@ -92,6 +92,7 @@ def build_model(scene: Scene, has_walls: bool) -> Model:
         density_diffusion=float(n.density_diffusion),
         summation_density=n.density == "summation",
         row_block=resolve_row_block(n.row_block),
+        parking=int(n_particles),
     )
 
 
@@ -120,7 +121,7 @@ def build(scene: Scene) -> Built:
     x = np.concatenate(xs) - np.asarray(scene.domain.lower)
     rho = np.concatenate(rho)
     n = len(x)
-    model = build_model(scene, has_walls=bool(np.concatenate(wall).any()))
+    model = build_model(scene, has_walls=bool(np.concatenate(wall).any()), n_particles=n)
 
     def f(a):
         return jnp.asarray(a, dtype=dtype)

@@ -66,3 +66,38 @@ def test_overflow_is_detected_recovered_and_rerun_from_chunk_start(x64):
     np.testing.assert_allclose(np.asarray(state.particles.x), np.asarray(ref.particles.x), atol=1e-15)
     np.testing.assert_allclose(np.asarray(state.particles.v), np.asarray(ref.particles.v), rtol=1e-10,
                                atol=1e-10)
+
+
+def test_inactive_particles_are_parked_alone_outside_the_domain(x64):
+    dom = Domain(box=(1.0, 0.5), periodic=(True, False))
+    search = NeighborSearch(dom, cutoff=0.05, skin=0.01, parking=800)
+    rng = np.random.default_rng(1)
+    x = jnp.asarray(rng.uniform([0, 0], [1.0, 0.5], size=(800, 2)))
+    active = jnp.asarray(rng.uniform(size=800) < 0.5)
+    xg = np.asarray(search.grid_positions(x, active))
+    parked = xg[~np.asarray(active)]
+    assert parked[:, 1].min() > 0.5 + 0.06  # beyond the domain and a full cell away
+    assert np.all(parked[:, 1] < search.grid_box[1])
+    nbrs = search.allocate(x, active=active)
+    idx = np.asarray(nbrs.idx)
+    act = np.asarray(active)
+    for i in np.nonzero(~act)[0]:  # a parked particle has no neighbour...
+        assert np.all(idx[i] == 800)
+    assert not np.isin(np.nonzero(~act)[0], idx[act]).any()  # ...and is nobody's neighbour
+    full = search.allocate(x)  # active pairs are the same as without parking
+    pairs_full = {(i, j) for i in np.nonzero(act)[0] for j in np.asarray(full.idx)[i] if j < 800 and act[j]}
+    pairs_park = {(i, j) for i in np.nonzero(act)[0] for j in idx[i] if j < 800}
+    assert pairs_full == pairs_park
+
+
+def test_outflow_needs_no_reallocation(x64):
+    """A slab leaving a non-periodic box: particles turn inactive, the list never overflows."""
+    # head-room 1.5 covers the lattice aliasing against the cell grid (12 -> 16 per cell)
+    scene, prep = box(n=16, overrides=["domain.periodic_y=false", "time.dt=2e-8", "numerics.capacity_multiplier=1.5"])
+    parts = prep.built.particles
+    parts = type(parts)(**{**parts.__dict__, "v": parts.v.at[:, 1].set(400.0)})
+    state, nbrs = prep.start(parts)
+    state, nbrs, _ = prep.runner.run_chunk(state, nbrs, 1.0, 250)
+    assert int(state.particles.active.sum()) == 0  # all gone through the top
+    assert prep.runner.reallocations == 0
+    assert float(jnp.sum(state.particles.mass)) == pytest.approx(float(jnp.sum(parts.mass)))
