@@ -54,10 +54,6 @@ class Pairs:
         """a_i - a_j for a per-particle array (N,) -> (B, K)."""
         return a[self.i][:, None] - a[self.j]
 
-    def sum(self, a):
-        """Masked sum over neighbours, (N, K) -> (N,)."""
-        return jnp.sum(jnp.where(self.mask, a, 0.0), axis=1)
-
 
 def _axis_displacement(d, length, periodic):
     return d - length * jnp.round(d / length) if periodic else d
