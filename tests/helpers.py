@@ -36,7 +36,7 @@ upper = [{L}, {L}]
 
 
 def stirred(prep, amplitude=30.0, seed=0):
-    """Scene particles with random velocities (zero mean removed NOT: keeps net momentum)."""
+    """Scene particles with Gaussian random velocities [m/s] (net momentum left as drawn)."""
     p = prep.built.particles
     rng = np.random.default_rng(seed)
     v = amplitude * rng.standard_normal(p.v.shape)

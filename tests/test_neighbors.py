@@ -4,6 +4,7 @@ import pytest
 from helpers import box, stirred
 
 from awj_jax.neighbors import Domain, NeighborSearch
+from awj_jax.pytree import replace
 from awj_jax.rollout import Runner
 
 
@@ -95,7 +96,7 @@ def test_outflow_needs_no_reallocation(x64):
     # head-room 1.5 covers the lattice aliasing against the cell grid (12 -> 16 per cell)
     scene, prep = box(n=16, overrides=["domain.periodic_y=false", "time.dt=2e-8", "numerics.capacity_multiplier=1.5"])
     parts = prep.built.particles
-    parts = type(parts)(**{**parts.__dict__, "v": parts.v.at[:, 1].set(400.0)})
+    parts = replace(parts, v=parts.v.at[:, 1].set(400.0))
     state, nbrs = prep.start(parts)
     state, nbrs, _ = prep.runner.run_chunk(state, nbrs, 1.0, 250)
     assert int(state.particles.active.sum()) == 0  # all gone through the top

@@ -91,9 +91,11 @@ def _pair_terms(model, parts, pairs, v_visc, mu):
     fv = pairs.f * vx  # v_ij . grad_i W_ij
 
     coef = own(parts.p)[:, None] / rhoi**2 + g(parts.p) / rhoj**2
+    diffusion = model.density_diffusion > 0.0 and not model.summation_density
+    if model.artificial_viscosity or diffusion:
+        cbar = 0.5 * (own(parts.c)[:, None] + g(parts.c))  # mean sound speed of the pair
     if model.artificial_viscosity:
         phi = h * vx / (pairs.r2 + eta2)
-        cbar = 0.5 * (own(parts.c)[:, None] + g(parts.c))
         pi = (-model.av_alpha * cbar * phi + model.av_beta * phi**2) / (0.5 * (rhoi + rhoj))
         coef = coef + jnp.where(vx < 0.0, pi, 0.0)
 
@@ -101,9 +103,8 @@ def _pair_terms(model, parts, pairs, v_visc, mu):
         drho = jnp.zeros_like(pairs.i, dtype=pairs.f.dtype)
     else:
         drho = jnp.sum(mj * fv, axis=1)
-        if model.density_diffusion > 0.0:
+        if diffusion:
             # Molteni & Colagrossi (2009): 2 delta h c sum_j V_j (rho_j - rho_i) (-x_ij . grad_i W_ij) / (r^2 + eta^2)
-            cbar = 0.5 * (own(parts.c)[:, None] + g(parts.c))
             psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + eta2)
             drho = drho + model.density_diffusion * h * jnp.sum(cbar * mj / rhoj * psi, axis=1)
 
