@@ -9,6 +9,7 @@ the error names the dotted field, the value and the allowed range.
     [time]            end time, Courant number, snapshot count
     [numerics]        artificial viscosity, viscosity, gravity, neighbour list
     [[blocks]]        rectangles of particles (fluid or fixed wall)
+    [[grains]]        rigid abrasive grains: shape, layout in a jet block or explicit
     [[materials]]     optional scene-local materials (see materials.py)
     [case]            free numbers used by validation cases
 
@@ -120,6 +121,12 @@ class Numerics:
                                              min=1.0, max=12.0)
     gradient_correction: bool = spec(False, doc="linearly corrected velocity gradient in the solid stress rate "
                                      "(Randles & Libersky 1996)")
+    contact_stiffness: float | None = spec(None, doc="contact pressure scale K of the contact potential between "
+                                           "bodies (seed eq. 30; default: 0.1 x the smallest bulk modulus "
+                                           "rho0 c0^2 of the grains and the solids they can touch)", units="Pa",
+                                           min=0.0, min_exclusive=True)
+    contact_exponent: float = spec(4.0, doc="exponent n of (W(r)/W(dx))^n in the contact potential", min=1.0,
+                                   max=12.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,20 +180,105 @@ class Block:
 
 
 @dataclasses.dataclass(frozen=True)
+class Grains:
+    """A group of rigid abrasive grains (seed sections 2.3 and 3).
+
+    Shape: an equilateral triangle of height ``size``, a square of side ``size``, or a convex
+    polygon of ``vertices`` (counter-clockwise; it is moved so its centroid is at the origin).
+    Placement: a layout (random, single-row, double-row, uniform) inside the rectangle of the
+    fluid block named ``jet`` (x across the jet, y along it from its lower edge), or ``explicit``
+    ``centres`` (scene coordinates) and ``angles``. The grains take the place of the fluid
+    particles they cover."""
+
+    material: str = spec("garnet", doc="grain material (its density rho0 sets the mass)")
+    shape: Literal["triangle", "square", "polygon"] = spec("triangle", doc="grain shape")
+    size: float | None = spec(None, doc="triangle height h or square side a", units="m", min=0.0,
+                              min_exclusive=True)
+    vertices: tuple[tuple[float, float], ...] = spec((), doc="polygon vertices, counter-clockwise", units="m")
+    layout: Literal["explicit", "random", "single-row", "double-row", "uniform"] = spec(
+        "explicit", doc="how the grains are placed")
+    jet: str = spec("", doc="name of the fluid block the layout fills (its velocity is the grains' default)")
+    concentration: float | None = spec(None, doc="area concentration phi_m of grains in the jet", min=0.0,
+                                       max=1.0, min_exclusive=True, max_exclusive=True)
+    count: int | None = spec(None, doc="number of grains (instead of concentration)", min=1)
+    layers: int | None = spec(None, doc="layers along the jet (random, uniform)", min=1)
+    per_layer: int | None = spec(None, doc="grains per layer (random, uniform)", min=1)
+    sampler: Literal["uniform-configuration", "sequential"] = spec(
+        "uniform-configuration", doc="random layout: exact uniform configuration, or the seed's sequential draws")
+    orientation: Literal["symmetric", "full", "fixed"] | None = spec(
+        None, doc="orientation: uniform over the grain's period, over 2 pi, or theta0 (default: symmetric "
+        "for random, fixed otherwise)")
+    theta0: float = spec(0.0, doc="angle of every grain for orientation = 'fixed'", units="rad")
+    seed: int = spec(0, doc="PRNG seed of the layout", min=0)
+    centres: tuple[tuple[float, float], ...] = spec((), doc="explicit centroids (scene coordinates)", units="m")
+    angles: tuple[float, ...] = spec((), doc="explicit rotations of the reference polygon", units="rad")
+    velocity: tuple[float, float] | None = spec(None, doc="initial velocity (default: the jet block's, or 0)",
+                                                units="m/s")
+    omega: float = spec(0.0, doc="initial angular velocity", units="rad/s")
+    name: str = spec("", doc="label")
+
+    def validate(self):
+        if self.shape == "polygon":
+            if len(self.vertices) < 3:
+                raise ConfigError(f"shape = 'polygon' needs at least 3 vertices, got {len(self.vertices)}")
+            if self.size is not None:
+                raise ConfigError("shape = 'polygon' takes vertices, not size")
+        else:
+            if self.size is None:
+                raise ConfigError(f"shape = {self.shape!r} needs size (the triangle height h or the square side a)")
+            if self.vertices:
+                raise ConfigError(f"vertices apply to shape = 'polygon', not {self.shape!r}")
+        if self.layout == "explicit":
+            if not self.centres:
+                raise ConfigError("layout = 'explicit' needs centres (and angles)")
+            if len(self.angles) != len(self.centres):
+                raise ConfigError(f"{len(self.centres)} centres but {len(self.angles)} angles: give one angle "
+                                  "per grain")
+            for k in ("concentration", "count", "layers", "per_layer"):
+                if getattr(self, k) is not None:
+                    raise ConfigError(f"{k} applies to the layouts, not to layout = 'explicit'")
+        else:
+            if not self.jet:
+                raise ConfigError(f"layout = {self.layout!r} needs jet = the name of the fluid block to fill")
+            if self.centres or self.angles:
+                raise ConfigError(f"centres and angles apply to layout = 'explicit', not {self.layout!r}")
+
+    @property
+    def label(self) -> str:
+        return self.name or f"{self.layout} {self.shape} grains"
+
+
+@dataclasses.dataclass(frozen=True)
 class Scene:
     name: str = spec(doc="scene name")
     domain: DomainSpec = spec(doc="simulation box")
     discretisation: Discretisation = spec(doc="spacing and kernel")
     time: TimeSpec = spec(doc="time control")
-    blocks: tuple[Block, ...] = spec(doc="particle blocks")
+    blocks: tuple[Block, ...] = spec((), doc="particle blocks")
+    grains: tuple[Grains, ...] = spec((), doc="rigid abrasive grains")
     numerics: Numerics = spec(default_factory=Numerics, doc="numerical options")
     materials: tuple[Material, ...] = spec((), doc="scene-local materials")
     case: dict[str, float] = spec(default_factory=dict, doc="parameters of a validation case")
     description: str = spec("", doc="one-line description")
 
     def validate(self):
-        if not self.blocks:
-            raise ConfigError("blocks: at least one block is required")
+        if not self.blocks and not self.grains:
+            raise ConfigError("blocks: at least one block (or one group of grains) is required")
+        names = [b.name for b in self.blocks]
+        for i, g in enumerate(self.grains):
+            if g.jet and g.jet not in names:
+                raise ConfigError(f"grains[{i}].jet = {g.jet!r} names no block; block names: "
+                                  f"{', '.join(repr(n) for n in names if n) or 'none'}")
+            if g.jet:
+                jet = self.blocks[names.index(g.jet)]
+                if jet.shape != "rectangle" or jet.role != "fluid":
+                    raise ConfigError(f"grains[{i}].jet = {g.jet!r} must name a rectangular fluid block")
+        if self.grains and (self.domain.geometry == "axisymmetric" or self.domain.mirror_x
+                            or self.domain.symmetry_y):
+            raise ConfigError("grains need geometry = 'plane-strain' without symmetry planes (a grain's mirror "
+                              "image would be a body of its own)")
+        if self.grains and self.numerics.density == "summation":
+            raise ConfigError("numerics.density = 'summation' is not available with grains")
         lo, hi = self.domain.lower, self.domain.upper
         for i, b in enumerate(self.blocks):
             blo, bhi = b.bounds

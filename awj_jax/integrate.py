@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 
 from awj_jax.physics import fluid
+from awj_jax.physics import rigid as rigid_lib
 from awj_jax.physics import solid as solid_lib
 from awj_jax.pytree import replace
 from awj_jax.state import SimState
@@ -35,11 +36,26 @@ def compute_rates(model, materials, parts, idx):
     return fluid.rates(model, materials, parts, idx)
 
 
+def _rates_and_bodies(model, materials, parts, idx, bodies):
+    """Rates, particles and (with rigid bodies) the bodies' accelerations at one state.
+
+    The rigid nodes' moving-boundary acceleration is taken from the bodies' previous accelerations;
+    the nodes' dv is set to their new rigid-body acceleration (for the time-step criteria).
+    """
+    if bodies is None:
+        r, parts = compute_rates(model, materials, parts, idx)
+        return r, parts, None
+    r, parts = fluid.rates(model, materials, parts, idx, rigid_lib.node_acceleration(parts, bodies))
+    bodies = rigid_lib.accelerations(model, parts, bodies, r.force, jnp.sum(r.contact))
+    dv = jnp.where(parts.rigid[:, None], rigid_lib.node_acceleration(parts, bodies), r.dv)
+    return replace(r, dv=dv), parts, bodies
+
+
 def stable_dt(model, materials, parts, rates):
     """Adaptive time step [s] from the CFL, force and viscous criteria."""
     if model.fixed_dt is not None:
         return jnp.asarray(model.fixed_dt, dtype=parts.rho.dtype)
-    moving = parts.moving
+    moving = parts.moving | parts.rigid & parts.active if model.rigid else parts.moving
     h = model.h
     speed = parts.c + jnp.linalg.norm(parts.v, axis=-1)
     vmax = jnp.max(jnp.where(moving, speed, 0.0))
@@ -70,9 +86,11 @@ def _kick(parts, rates, half_dt):
     return parts
 
 
-def init_state(model, materials, parts, nbrs) -> SimState:
-    """State at t = 0 with rates and the first dt evaluated."""
-    r, parts = compute_rates(model, materials, parts, nbrs.idx)
+def init_state(model, materials, parts, nbrs, bodies=None) -> SimState:
+    """State at t = 0 with rates and the first dt evaluated (``bodies``: RigidBodies of the grains)."""
+    if bodies is not None:
+        parts = rigid_lib.place_nodes(model, parts, bodies)
+    r, parts, bodies = _rates_and_bodies(model, materials, parts, nbrs.idx, bodies)
     dtype = parts.rho.dtype
     return SimState(
         particles=parts,
@@ -80,6 +98,7 @@ def init_state(model, materials, parts, nbrs) -> SimState:
         time=jnp.zeros((), dtype),
         dt=stable_dt(model, materials, parts, r),
         step=jnp.zeros((), jnp.int32),
+        bodies=bodies,
     )
 
 
@@ -92,6 +111,12 @@ def step(model, materials, state: SimState, nbrs):
     if state.rates.shift is not None:
         x = x + state.rates.shift
     x = model.domain.wrap(x)
+    bodies = predicted_bodies = None
+    if state.bodies is not None:
+        # the grains: half kick and drift of the bodies, nodes placed rigidly
+        bodies = rigid_lib.drift(rigid_lib.kick(state.bodies, 0.5 * dt), dt)
+        x = rigid_lib.place_nodes(model, replace(parts, x=x), bodies).x
+        k = k | parts.rigid
     # Outflow: a particle leaving the box along a non-periodic axis stops
     # interacting; it keeps its mass, and its slot, for the bookkeeping.
     active = parts.active & ~(k & model.domain.outside(x))
@@ -100,11 +125,19 @@ def step(model, materials, state: SimState, nbrs):
     # Seed s2.6: advance rho, v, e (and S) half a step with the old rates so that they
     # are consistent with the new positions when the new rates are evaluated.
     predicted = _kick(half, state.rates, 0.5 * dt)
+    if bodies is not None:
+        predicted_bodies = rigid_lib.kick(bodies, 0.5 * dt)
+        predicted = rigid_lib.place_nodes(model, predicted, predicted_bodies)
     if model.plasticity:
         predicted = solid_lib.cap_to_yield(materials, predicted)
-    rates, predicted = compute_rates(model, materials, predicted, nbrs.idx)
-    wall = half.wall
+    rates, predicted, new_bodies = _rates_and_bodies(model, materials, predicted, nbrs.idx, predicted_bodies)
+    if bodies is not None:
+        bodies = rigid_lib.kick(replace(bodies, A=new_bodies.A, alpha=new_bodies.alpha,
+                                        contact=new_bodies.contact), 0.5 * dt)
+    wall = half.boundary
     parts = _kick(replace(half, rho=jnp.where(wall, predicted.rho, half.rho)), rates, 0.5 * dt)
+    if bodies is not None:
+        parts = rigid_lib.place_nodes(model, parts, bodies)
     if model.summation_density:
         # density (hence p, c) is a function of the new positions only
         parts = replace(parts, rho=predicted.rho, p=predicted.p, c=predicted.c)
@@ -119,6 +152,7 @@ def step(model, materials, state: SimState, nbrs):
         time=state.time + dt,
         dt=stable_dt(model, materials, parts, rates),
         step=state.step + 1,
+        bodies=bodies,
     )
     return new, nbrs
 
@@ -132,20 +166,32 @@ def diagnostics(state: SimState):
     p_max    maximum pressure over active particles [Pa]
     n_active number of active particles
     n_failed number of failed (eroded) particles (scenes with solids)
+    with rigid bodies, kinetic and px, py include the bodies', and
+    contact  contact potential energy [J/m]
+    angular  total angular momentum of particles and bodies about the domain origin [kg m/s]
     """
     p = state.particles
     m = jnp.where(p.moving, p.mass, 0.0)
+    kinetic = 0.5 * jnp.sum(m * jnp.sum(p.v * p.v, axis=-1))
+    px, py = jnp.sum(m * p.v[:, 0]), jnp.sum(m * p.v[:, 1])
     extra = {}
     if p.solid is not None:
         extra["n_failed"] = jnp.sum(p.solid.failed.astype(jnp.int32))
         extra["eps_p_max"] = jnp.max(jnp.where(p.active, p.solid.eps_p, 0.0))
+    if state.bodies is not None:
+        b = state.bodies
+        kinetic = kinetic + rigid_lib.kinetic_energy(b)
+        pb = rigid_lib.momentum(b)
+        px, py = px + pb[0], py + pb[1]
+        extra["contact"] = b.contact
+        extra["angular"] = rigid_lib.angular_momentum(b) + jnp.sum(m * (p.x[:, 0] * p.v[:, 1] - p.x[:, 1] * p.v[:, 0]))
     return extra | {
         "time": state.time,
         "dt": state.dt,
-        "kinetic": 0.5 * jnp.sum(m * jnp.sum(p.v * p.v, axis=-1)),
+        "kinetic": kinetic,
         "internal": jnp.sum(m * p.e),
-        "px": jnp.sum(m * p.v[:, 0]),
-        "py": jnp.sum(m * p.v[:, 1]),
+        "px": px,
+        "py": py,
         "p_max": jnp.max(jnp.where(p.active, p.p, -jnp.inf)),
         "n_active": jnp.sum(p.active.astype(jnp.int32)),
     }

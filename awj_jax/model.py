@@ -46,6 +46,11 @@ class Model:
     mirror_x, mirror_y  symmetry (mirror) planes at x = 0 / y = 0 of the state coordinates
     interfaces     more than one material: compile the interface forms of the pair terms
     clamps         the scene has clamped particles
+    rigid          the scene has rigid bodies (abrasive grains): compiles the body dynamics and the
+                   node-fluid coupling
+    contact        compile the contact force between bodies (seed eq. 30, physics/contact.py)
+    contact_stiffness  contact pressure scale K [Pa]
+    contact_exponent   exponent n of (W(r)/W(dx))^n in the contact potential
     """
 
     domain: Domain
@@ -78,6 +83,10 @@ class Model:
     mirror_y: bool = False
     interfaces: bool = False
     clamps: bool = False
+    rigid: bool = False
+    contact: bool = False
+    contact_stiffness: float = 0.0
+    contact_exponent: float = 4.0
 
     @property
     def reflections(self) -> tuple[tuple[int, int], ...]:

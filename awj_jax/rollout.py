@@ -147,10 +147,10 @@ class Runner:
     def allocate(self, x, active=None):
         return self.search.allocate(x, extra_capacity=self.extra_capacity, active=active)
 
-    def initial_state(self, parts):
-        """(SimState, nbrs) at t = 0 for particles ``parts``."""
+    def initial_state(self, parts, bodies=None):
+        """(SimState, nbrs) at t = 0 for particles ``parts`` (and rigid ``bodies``, if any)."""
         nbrs = self.allocate(parts.x, parts.active)
-        state = jax.jit(integrate.init_state, static_argnums=0)(self.model, self.materials, parts, nbrs)
+        state = jax.jit(integrate.init_state, static_argnums=0)(self.model, self.materials, parts, nbrs, bodies)
         return state, nbrs
 
     def run_chunk(self, state, nbrs, t_end, n_steps=None):

@@ -15,13 +15,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awj_jax.abrasives.geometry import GrainShape, convex_polygon, square, triangle
+from awj_jax.abrasives.insert import CLEARANCE, displaced, grain_nodes, signed_distance
+from awj_jax.abrasives.layouts import layout_params, sample_layout
 from awj_jax.config import Scene
 from awj_jax.kernels import SUPPORT
 from awj_jax.materials import MaterialTable, resolve
 from awj_jax.model import Model
 from awj_jax.neighbors import Domain
+from awj_jax.physics.rigid import make_bodies
 from awj_jax.schema import ConfigError
-from awj_jax.state import Particles, SolidState
+from awj_jax.state import Particles, RigidBodies, SolidState
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,6 +36,7 @@ class Built:
     materials: MaterialTable
     particles: Particles
     origin: tuple[float, float]
+    bodies: RigidBodies | None = None
 
 
 def dtype_of(scene: Scene):
@@ -72,7 +77,7 @@ def resolve_row_block(requested: int) -> int:
 
 
 def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: MaterialTable | None = None,
-                has_clamps: bool = False) -> Model:
+                has_clamps: bool = False, contact: bool = False, contact_stiffness: float = 0.0) -> Model:
     n = scene.numerics
     h = scene.h
     size = scene.domain.size
@@ -109,6 +114,10 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         mirror_y=scene.domain.symmetry_y,
         interfaces=bool(materials is not None and len(materials.names) > 1),
         clamps=has_clamps,
+        rigid=bool(scene.grains),
+        contact=contact,
+        contact_stiffness=float(contact_stiffness),
+        contact_exponent=float(n.contact_exponent),
     )
 
 
@@ -119,6 +128,8 @@ def build(scene: Scene) -> Built:
     for b in scene.blocks:
         if b.material not in names:
             names.append(b.material)
+    if not names:  # grains only: their material is the table's one entry
+        names.append(scene.grains[0].material)
     mats = resolve(names, scene.materials)
     table = MaterialTable.build(mats, dtype)
     dx = scene.discretisation.dx
@@ -136,15 +147,38 @@ def build(scene: Scene) -> Built:
         wall.append(np.full(len(pts), b.role == "wall"))
         clamp.append(np.full(len(pts), b.role == "clamp"))
         rho.append(np.full(len(pts), mats[m].rho0))
-    x = np.concatenate(xs) - np.asarray(scene.domain.lower)
+    lower = np.asarray(scene.domain.lower)
+    x = np.concatenate(xs) - lower if xs else np.zeros((0, 2))
     _check_duplicates(x, dx)
-    rho = np.concatenate(rho)
-    n = len(x)
-    clamp = np.concatenate(clamp)
-    mat = np.concatenate(mat)
+    rho = np.concatenate(rho) if xs else np.zeros(0)
+    clamp = np.concatenate(clamp) if xs else np.zeros(0, bool)
+    mat = np.concatenate(mat) if xs else np.zeros(0, int)
+    wall = np.concatenate(wall) if xs else np.zeros(0, bool)
+    vel = np.concatenate(vs) if xs else np.zeros((0, 2))
     _check_scene_physics(scene, table)
-    model = build_model(scene, has_walls=bool(np.concatenate(wall).any()), n_particles=n, materials=table,
-                        has_clamps=bool(clamp.any()))
+
+    grains = None
+    body = np.full(len(x), -1)
+    offset = np.zeros((len(x), 2))
+    if scene.grains:
+        fluid_mat = next((names.index(b.material) for b in scene.blocks if b.role == "fluid"), 0)
+        is_fluid = ~wall & ~np.asarray([mats[m].is_solid for m in mat], bool)
+        keep, grains = _insert_grains(scene, x, is_fluid)
+        x, rho, clamp, mat, wall, vel = x[keep], rho[keep], clamp[keep], mat[keep], wall[keep], vel[keep]
+        ng = len(grains["x"])
+        x = np.concatenate([x, grains["x"]])
+        vel = np.concatenate([vel, np.zeros((ng, 2))])
+        rho = np.concatenate([rho, np.full(ng, mats[fluid_mat].rho0)])
+        mat = np.concatenate([mat, np.full(ng, fluid_mat)])
+        wall = np.concatenate([wall, np.zeros(ng, bool)])
+        clamp = np.concatenate([clamp, np.zeros(ng, bool)])
+        body = np.concatenate([body[keep], grains["body"]])
+        offset = np.concatenate([offset[keep], grains["offset"]])
+        area_nodes = grains["area"]
+    n = len(x)
+    contact, stiffness = _contact_settings(scene, table, mats, wall, mat, body)
+    model = build_model(scene, has_walls=bool(wall.any()), n_particles=n, materials=table,
+                        has_clamps=bool(clamp.any()), contact=contact, contact_stiffness=stiffness)
 
     def f(a):
         return jnp.asarray(a, dtype=dtype)
@@ -153,6 +187,8 @@ def build(scene: Scene) -> Built:
     area = np.full(n, dx * dx)
     if model.axisymmetric:
         area = area * x[:, 0]
+    if grains is not None:
+        area[body >= 0] = area_nodes  # a node's SPH mass: the fluid's rho0 times its share of the grain
     solid = None
     if table.has_solids:
         t_room = np.array([m.t_room for m in mats])[mat]
@@ -160,7 +196,7 @@ def build(scene: Scene) -> Built:
                            damage=f(np.zeros(n)), failed=jnp.zeros(n, dtype=bool))
     parts = Particles(
         x=f(x),
-        v=f(np.concatenate(vs)),
+        v=f(vel),
         rho=f(rho),
         e=f(np.zeros(n)),
         p=f(np.zeros(n)),
@@ -168,14 +204,135 @@ def build(scene: Scene) -> Built:
         mass=f(rho * area),
         mat=jnp.asarray(mat, dtype=jnp.int32),
         active=jnp.ones(n, dtype=bool),
-        wall=jnp.asarray(np.concatenate(wall)),
-        body=jnp.full(n, -1, dtype=jnp.int32),
+        wall=jnp.asarray(wall),
+        body=jnp.asarray(body, dtype=jnp.int32),
         pid=jnp.arange(n, dtype=jnp.int32),
         clamped=jnp.asarray(clamp) if clamp.any() else None,
         solid=solid,
+        offset=f(offset) if grains is not None else None,
     )
+    bodies = None
+    if grains is not None:
+        bodies = make_bodies(f(grains["X"]), f(grains["V"]), f(grains["theta"]), f(grains["omega"]),
+                             f(grains["mass"]), f(grains["inertia"]))
     return Built(model=model, materials=table, particles=parts,
-                 origin=(float(scene.domain.lower[0]), float(scene.domain.lower[1])))
+                 origin=(float(scene.domain.lower[0]), float(scene.domain.lower[1])), bodies=bodies)
+
+
+def grain_shape(spec) -> GrainShape:
+    """The reference polygon of a ``[[grains]]`` group."""
+    if spec.shape == "triangle":
+        return triangle(spec.size)
+    if spec.shape == "square":
+        return square(spec.size)
+    return convex_polygon(spec.vertices)
+
+
+def grain_placement(scene: Scene, i: int):
+    """(shape, centres (G, 2) in scene coordinates, angles (G,), velocity (2,)) of ``scene.grains[i]``."""
+    g = scene.grains[i]
+    label = f"grains[{i}] ({g.label})"
+    try:
+        shape = grain_shape(g)
+    except ValueError as exc:
+        raise ConfigError(f"{label}: {exc}") from exc
+    velocity = (0.0, 0.0)
+    jet = None
+    if g.jet:
+        jet = next(b for b in scene.blocks if b.name == g.jet)
+        velocity = jet.velocity
+    if g.velocity is not None:
+        velocity = g.velocity
+    if g.layout == "explicit":
+        return shape, np.asarray(g.centres, float), np.asarray(g.angles, float), velocity
+    (x0, y0), (x1, y1) = jet.bounds
+    try:
+        params = layout_params(g.layout, shape, x1 - x0, y1 - y0, phi=g.concentration, n_grains=g.count,
+                               layers=g.layers, per_layer=g.per_layer, sampler=g.sampler,
+                               orientation=g.orientation, theta0=g.theta0)
+    except ValueError as exc:
+        raise ConfigError(f"{label}: {exc}") from exc
+    lay = sample_layout(params, jax.random.PRNGKey(g.seed))
+    if not bool(lay.ok):
+        placed = int(np.asarray(lay.placed).sum())
+        raise ConfigError(f"{label}: the sequential sampler placed {placed} of {params.n_grains} grains "
+                          f"(the layers jam); lower the concentration or use sampler = 'uniform-configuration'")
+    centres = np.asarray(lay.centres, float) + np.array([0.5 * (x0 + x1), y0])
+    return shape, centres, np.asarray(lay.angles, float), velocity
+
+
+def _insert_grains(scene: Scene, x, is_fluid):
+    """Grain nodes and bodies of every ``[[grains]]`` group, and the mask of the particles kept.
+
+    x: (N, 2) block particles in state coordinates. Fluid particles within CLEARANCE dx of a grain
+    are removed; a grain within that distance of a wall or solid particle is an error.
+    """
+    dx = scene.discretisation.dx
+    lower = np.asarray(scene.domain.lower)
+    size = np.asarray(scene.domain.size)
+    keep = np.ones(len(x), bool)
+    parts = {k: [] for k in ("x", "offset", "body", "area", "X", "V", "theta", "omega", "mass", "inertia")}
+    n_bodies = 0
+    all_centres = []
+    for i, g in enumerate(scene.grains):
+        label = f"grains[{i}] ({g.label})"
+        shape, centres, angles, velocity = grain_placement(scene, i)
+        centres = centres - lower
+        hit, which = displaced(shape, centres, angles, x, dx)
+        bad = hit & ~is_fluid
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise ConfigError(f"{label}: grain {int(which[k])} at {(centres[which[k]] + lower).tolist()} m lies "
+                              f"within {CLEARANCE} dx of a wall or solid particle at {(x[k] + lower).tolist()} m")
+        keep &= ~hit
+        rho = resolve([g.material], scene.materials)[0].rho0
+        gs = grain_nodes(shape, centres, angles, dx, origin=(0.5 * dx, 0.5 * dx), rho=rho)
+        outside = (gs.x < 0.0).any(axis=1) | (gs.x > size).any(axis=1)
+        if outside.any():
+            b = int(gs.body[np.flatnonzero(outside)[0]])
+            raise ConfigError(f"{label}: grain {b} at {(centres[b] + lower).tolist()} m pokes out of the domain")
+        parts["x"].append(gs.x)
+        parts["offset"].append(gs.offset)
+        parts["body"].append(gs.body + n_bodies)
+        parts["area"].append(gs.area)
+        parts["X"].append(centres)
+        parts["V"].append(np.broadcast_to(np.asarray(velocity, float), centres.shape))
+        parts["theta"].append(angles)
+        parts["omega"].append(np.full(len(angles), g.omega))
+        parts["mass"].append(gs.mass)
+        parts["inertia"].append(gs.inertia)
+        all_centres.append((shape, centres, angles, gs))
+        n_bodies += gs.n_grains
+    _check_grains_apart(all_centres, dx)
+    return keep, {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def _check_grains_apart(groups, dx):
+    """No node of one grain within CLEARANCE dx of another grain (the polygons must not overlap)."""
+    for a, (_, _, _, gs_a) in enumerate(groups):
+        for b, (shape_b, c_b, t_b, _) in enumerate(groups):
+            h = signed_distance(shape_b, c_b, t_b, gs_a.x)  # (n_a, G_b)
+            own = gs_a.body[:, None] == np.arange(len(c_b))[None, :] if a == b else np.zeros(h.shape, bool)
+            close = (h < CLEARANCE * dx) & ~own
+            if close.any():
+                k, j = np.argwhere(close)[0]
+                raise ConfigError(f"grains[{a}] grain {int(gs_a.body[k])} and grains[{b}] grain {int(j)} overlap or "
+                                  f"touch (closer than {CLEARANCE} dx)")
+
+
+def _contact_settings(scene, table, mats, wall, mat, body):
+    """(compile the contact force?, K [Pa]): contact when a grain can touch a solid, a wall or another grain."""
+    if not scene.grains:
+        return False, 0.0
+    solid_ids = [k for k, m in enumerate(mats) if m.is_solid]
+    others = bool(wall.any() or np.isin(mat[body < 0], solid_ids).any())
+    n_grains = int(body.max()) + 1 if (body >= 0).any() else 0
+    contact = others or n_grains > 1
+    if scene.numerics.contact_stiffness is not None:
+        return contact, float(scene.numerics.contact_stiffness)
+    moduli = [m.rho0 * m.c0**2 for m in resolve([g.material for g in scene.grains], scene.materials)]
+    moduli += [mats[k].rho0 * mats[k].c0**2 for k in solid_ids]
+    return contact, 0.1 * min(moduli)
 
 
 def _check_role(i, block, material):

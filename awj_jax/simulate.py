@@ -30,10 +30,11 @@ class Prepared:
     built: Built
     runner: Runner
 
-    def start(self, particles=None):
-        """(SimState, nbrs) at t = 0, from the scene's particles or ``particles``."""
+    def start(self, particles=None, bodies=None):
+        """(SimState, nbrs) at t = 0, from the scene's particles and bodies or ``particles``/``bodies``."""
         parts = self.built.particles if particles is None else particles
-        return self.runner.initial_state(parts)
+        bodies = self.built.bodies if bodies is None else bodies
+        return self.runner.initial_state(parts, bodies)
 
     def run(self, state, nbrs, writer=None, progress=False) -> RunResult:
         t = self.scene.time

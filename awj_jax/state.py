@@ -50,6 +50,8 @@ class Particles:
     wall   (N,)   bool: fixed wall particles (not integrated)
     body   (N,)   int32 rigid body id, -1 for none
     pid    (N,)   int32 stable particle id (order may change by sorting)
+    offset (N, 2) or None: body-frame position of a rigid node relative to its body's centre of
+                  mass [m] (0 for other particles); None in scenes without rigid bodies
     clamped (N,)  bool or None: clamped particles keep their position and velocity (a clamped
                   end of a solid) but evolve density, energy and stress
     solid  SolidState or None (scenes without solids)
@@ -69,15 +71,28 @@ class Particles:
     pid: jax.Array
     clamped: jax.Array | None = None
     solid: SolidState | None = None
+    offset: jax.Array | None = None
 
     @property
     def n(self) -> int:
         return self.x.shape[-2]
 
     @property
+    def rigid(self) -> jax.Array:
+        """(N,) bool: nodes of a rigid body (moved with their body, not integrated one by one)."""
+        return self.body >= 0
+
+    @property
     def moving(self) -> jax.Array:
-        """(N,) bool: particles whose density, energy (and stress) are integrated: active, not wall."""
-        return self.active & ~self.wall
+        """(N,) bool: particles whose density, energy (and stress) are integrated: active, not wall,
+        not a rigid node."""
+        m = self.active & ~self.wall
+        return m if self.offset is None else m & ~self.rigid
+
+    @property
+    def boundary(self) -> jax.Array:
+        """(N,) bool: wall particles and rigid nodes, whose pressure is extrapolated from the fluid."""
+        return self.wall if self.offset is None else self.wall | self.rigid
 
     @property
     def kinematic(self) -> jax.Array:
@@ -102,6 +117,11 @@ class Rates:
     drift, or None when the scene has no shifting.
     dS (N,4) [Pa/s] is the Jaumann rate of the deviatoric stress, or None
     without solids.
+    force (N,2) [N/m] is the total force on each rigid node (SPH pairs with the
+    fluid plus contact; zero on other particles), and contact (N,) [J/m] each
+    row's half of its contact pair energies (sum: the contact energy), or None
+    in scenes without rigid bodies. dv of a rigid node is its rigid-body
+    acceleration.
     """
 
     dv: jax.Array
@@ -109,10 +129,45 @@ class Rates:
     de: jax.Array
     shift: jax.Array | None = None
     dS: jax.Array | None = None
+    force: jax.Array | None = None
+    contact: jax.Array | None = None
 
     @classmethod
     def zeros_like(cls, p: Particles) -> Rates:
         return cls(dv=jnp.zeros_like(p.v), drho=jnp.zeros_like(p.rho), de=jnp.zeros_like(p.e))
+
+
+@pytree_dataclass
+class RigidBodies:
+    """G rigid bodies (abrasive grains) in 2D, with their accelerations at the current state.
+
+    X         (G, 2) centre of mass [m], domain coordinates (relative to the domain's lower corner)
+    V         (G, 2) velocity of the centre of mass [m/s]
+    theta     (G,)   rotation of the body frame [rad], counter-clockwise
+    omega     (G,)   angular velocity [rad/s]
+    mass      (G,)   mass per unit depth [kg/m]
+    inertia   (G,)   polar moment of inertia about the centre of mass, per unit depth [kg m]
+    A         (G, 2) acceleration of the centre of mass at the current state [m/s^2]
+    alpha     (G,)   angular acceleration at the current state [rad/s^2]
+    contact   ()     contact potential energy at the current state [J/m] (seed eq. 30)
+
+    Node k of body b sits at x_k = X_b + R(theta_b) offset_k and moves with
+    v_k = V_b + omega_b e_z x (x_k - X_b).
+    """
+
+    X: jax.Array
+    V: jax.Array
+    theta: jax.Array
+    omega: jax.Array
+    mass: jax.Array
+    inertia: jax.Array
+    A: jax.Array
+    alpha: jax.Array
+    contact: jax.Array
+
+    @property
+    def n(self) -> int:
+        return self.X.shape[-2]
 
 
 @pytree_dataclass
@@ -124,6 +179,7 @@ class SimState:
     time       () simulated time [s]
     dt         () time step for the next step [s]
     step       () int32 step counter
+    bodies     RigidBodies or None (scenes without rigid grains)
     """
 
     particles: Particles
@@ -131,6 +187,7 @@ class SimState:
     time: jax.Array
     dt: jax.Array
     step: jax.Array
+    bodies: RigidBodies | None = None
 
     def permute(self, order: jax.Array) -> SimState:
         rates = jax.tree_util.tree_map(lambda a: a[order], self.rates)

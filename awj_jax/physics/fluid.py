@@ -65,6 +65,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import gradients
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import solid as solid_lib
@@ -76,10 +77,11 @@ from awj_jax.state import Rates
 VISCOUS_ETA2 = 1e-3  # eta^2 / h^2 in the Morris viscous term
 
 
-def rates(model, materials, parts, idx):
+def rates(model, materials, parts, idx, accel=None):
     """Rates of change and the particles with updated p, c (and wall state).
 
-    parts: Particles at the evaluation point; idx: (N, K) Dense neighbour index.
+    parts: Particles at the evaluation point; idx: (N, K) Dense neighbour index;
+    accel: (N, 2) acceleration of the rigid nodes (moving boundaries), or None.
     Returns (Rates, Particles). Row-local passes run over blocks of
     ``model.row_block`` rows (see :func:`~awj_jax.physics.pairs.map_rows`).
     """
@@ -92,13 +94,24 @@ def rates(model, materials, parts, idx):
         rho = map_rows(model.row_block, lambda ib, r: summation_density(model, parts, pairs_of(ib, r)), idx)
         parts = replace(parts, rho=jnp.where(parts.moving, rho, parts.rho))
     p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
-    parts = replace(parts, p=jnp.where(parts.wall, parts.p, p), c=c)
+    parts = replace(parts, p=jnp.where(parts.boundary, parts.p, p), c=c)
 
     v_visc = parts.v
-    if model.walls:
-        sums = map_rows(model.row_block, lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r)), idx)
+    fluid = None
+    if model.rigid:
+        fluid = parts.moving & interacting & ~materials.is_solid(parts.mat)
+    if model.walls or model.rigid:
+        sums = map_rows(model.row_block,
+                        lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r), fluid, accel), idx)
         parts, v_visc = walls_lib.apply(materials, parts, *sums)
     ctx = _context(model, materials, parts, v_visc)
+    if model.rigid:
+        ctx["rigid"] = parts.rigid
+        ctx["fluid"] = fluid
+        ctx["rows"] = (parts.moving | parts.rigid) & interacting
+    if model.contact:
+        ctx["group"] = contact_lib.groups(materials, parts)
+        ctx["vol0"] = parts.mass / materials.rho0[parts.mat]
 
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
@@ -119,12 +132,16 @@ def rates(model, materials, parts, idx):
                 if refl[axis] < 0:
                     near = near & jnp.any(xr[:, axis] < model.cutoff)
             out = [a + b for a, b in zip(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))]
+        if model.contact:
+            out = out + list(contact_lib.pair_terms(model, ctx, pairs, _row_mask(ctx["rows"], pairs)))
         shift = None
         if model.shifting > 0.0:
             shift = shifting_lib.shift(model, parts, pairs, _row_mask(parts.moving, pairs))
         return tuple(out), shift
 
     sums, shift = map_rows(model.row_block, block, idx)
+    if model.contact:
+        sums, (cfx, cfy, cu) = sums[:-3], sums[-3:]
     dvx, dvy, drho, de = sums[:4]
     vr_over_r = ctx["inv_r"] * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
     dS = None
@@ -140,12 +157,28 @@ def rates(model, materials, parts, idx):
         dvx = dvx + model.gravity[0]
         dvy = dvy + model.gravity[1]
     moving = parts.moving & interacting
+    force = contact = None
+    if model.rigid:
+        # rigid nodes: the force of the fluid pairs (m_k times the pair sum) plus contact; the body
+        # dynamics turns it into the node's rigid-body acceleration
+        force = parts.mass[:, None] * jnp.stack([dvx, dvy], axis=-1)
+        if model.contact:
+            cf = jnp.stack([cfx, cfy], axis=-1)
+            force = force + cf
+            accel_c = cf / parts.mass[:, None]
+            dvx, dvy = dvx + accel_c[:, 0], dvy + accel_c[:, 1]
+            contact = jnp.where(interacting, cu, 0.0)
+        force = jnp.where((parts.rigid & interacting)[:, None], force, 0.0)
+        if contact is None:
+            contact = jnp.zeros_like(parts.rho)
     out = Rates(
         dv=jnp.where(moving[:, None], jnp.stack([dvx, dvy], axis=-1), 0.0),
         drho=jnp.where(moving, drho, 0.0),
         de=jnp.where(moving, de, 0.0),
         shift=shift,
         dS=dS,
+        force=force,
+        contact=contact,
     )
     return out, parts
 
@@ -215,8 +248,15 @@ def _pair_terms(model, ctx, pairs, refl):
     refl = (sx, sy): +-1 per axis; partners are mirror images where negative.
     """
     sx, sy = refl
-    mask = _row_mask(ctx["moving"], pairs)
     g, own = pairs.gather, pairs.own
+    if model.rigid:
+        # A rigid node meets the fluid through these pair terms (as a moving boundary) and every other
+        # body through the contact force only; two nodes never pair here.
+        ri, rj = own(ctx["rigid"])[:, None], g(ctx["rigid"])
+        sph = (~ri & ~rj) | (ri & g(ctx["fluid"])) | (rj & own(ctx["fluid"])[:, None])
+        mask = _row_mask(ctx["rows"], pairs) & sph
+    else:
+        mask = _row_mask(ctx["moving"], pairs)
     h = model.h
     eta2 = 0.01 * h * h
     mj = jnp.where(mask, g(ctx["mass"]), 0.0)  # masked once: every pair term carries m_j
@@ -263,12 +303,17 @@ def _pair_terms(model, ctx, pairs, refl):
             psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + eta2)
             if same is not None:
                 psi = jnp.where(same, psi, 0.0)  # never diffuse density across a material interface
+            if model.rigid:
+                psi = jnp.where(rj, 0.0, psi)  # nor into a grain's nodes
             drho = drho + model.density_diffusion * h * jnp.sum(cbar * mj / etaj * psi, axis=1)
 
     a = mj * coef * pairs.f
     dvx = -jnp.sum(a * pairs.dx, axis=1)
     dvy = -jnp.sum(a * pairs.dy, axis=1)
-    de = 0.5 * jnp.sum(a * vx, axis=1)
+    # Each partner takes half the work of a pair force as internal energy; a rigid node has none, so a
+    # fluid particle takes all the work of its pairs with nodes (the energy stays closed).
+    half = jnp.where(rj, 1.0, 0.5) if model.rigid else 0.5
+    de = jnp.sum(half * a * vx, axis=1)
 
     if model.solids:
         sxy = sx * sy  # the mirrored shear stress changes sign
@@ -302,7 +347,7 @@ def _pair_terms(model, ctx, pairs, refl):
             dw = own(ctx["uy"])[:, None] - sy * g(ctx["vy"])
         dvx = dvx + jnp.sum(visc * du, axis=1)
         dvy = dvy + jnp.sum(visc * dw, axis=1)
-        de = de - 0.5 * jnp.sum(visc * (du * du + dw * dw), axis=1)
+        de = de - jnp.sum(half * visc * (du * du + dw * dw), axis=1)
 
     out = [dvx, dvy, drho, de]
     if model.solids:

@@ -6,9 +6,10 @@ the pressure the fluid has next to it, including hydrostatics:
 
     p_w = [ sum_f p_f W_wf + (g - a_w) . sum_f rho_f x_wf W_wf ] / sum_f W_wf
 
-(a_w = 0 for a fixed wall), and their density follows from inverting the
+(a_w = 0 for a fixed wall; the node acceleration for a rigid grain's
+nodes, which are moving boundaries of the same kind), and their density follows from inverting the
 fluid's equation of state at p_w. The no-slip velocity used by the viscous
-term is v_w* = 2 v_w - sum_f v_f W_wf / sum_f W_wf (v_w = 0).
+term is v_w* = 2 v_w - sum_f v_f W_wf / sum_f W_wf (v_w = 0 on a fixed wall).
 
 Several layers of wall particles (at least the kernel support) keep the
 fluid from leaking through.
@@ -23,18 +24,29 @@ import jax.numpy as jnp
 from awj_jax import eos as eos_lib
 
 
-def shepard(model, parts, pairs):
-    """Row-local sums for wall rows: (p_w, e_w, v_noslip_x, v_noslip_y), each (B,).
+def shepard(model, parts, pairs, fluid=None, accel=None):
+    """Row-local sums for boundary rows: (p_w, e_w, -v_avg_x, -v_avg_y), each (B,).
 
-    Rows that are not walls, or walls with no fluid in reach, get zeros.
+    Boundary rows are walls and rigid nodes (``Particles.boundary``); they
+    extrapolate from the particles that are not boundaries. ``fluid`` (N,)
+    bool, if given, restricts rigid nodes to fluid partners (a grain meets
+    the target through the contact force only). ``accel`` (N, 2) is the
+    acceleration a_w of moving boundary rows (rigid nodes). Rows that are not
+    boundaries, or boundaries with nothing in reach, get zeros.
     """
+    boundary = parts.boundary
     w = model.kernel_fn.w(pairs.r2, model.h)
-    use = pairs.mask & ~pairs.gather(parts.wall) & pairs.own(parts.wall)[:, None]
+    use = pairs.mask & ~pairs.gather(boundary) & pairs.own(boundary)[:, None]
+    if fluid is not None:
+        use = use & (pairs.gather(fluid) | ~pairs.own(parts.rigid)[:, None])
     w = jnp.where(use, w, 0.0)
     wsum = jnp.sum(w, axis=1)
     num = jnp.sum(pairs.gather(parts.p) * w, axis=1)
-    if model.has_gravity:
+    if model.has_gravity or accel is not None:
         gx, gy = model.gravity
+        if accel is not None:
+            gx = gx - pairs.own(accel[:, 0])[:, None]
+            gy = gy - pairs.own(accel[:, 1])[:, None]
         num = num + jnp.sum(pairs.gather(parts.rho) * (gx * pairs.dx + gy * pairs.dy) * w, axis=1)
     has = wsum > 0.0
     inv = jnp.where(has, 1.0 / jnp.where(has, wsum, 1.0), 0.0)
@@ -45,16 +57,17 @@ def shepard(model, parts, pairs):
 
 
 def apply(materials, parts, p_w, e_w, vx, vy):
-    """Wall particles with their extrapolated pressure and EOS-consistent density.
+    """Boundary particles with their extrapolated pressure and EOS-consistent density.
 
-    Returns (Particles, v_noslip (N, 2)); rows that are not walls are unchanged.
+    Returns (Particles, v_noslip (N, 2)) with v_noslip = 2 v_w - v_avg on boundary rows
+    (v_w = 0 on fixed walls); other rows are unchanged.
     """
     mat = parts.mat
     rho0 = materials.rho0[mat]
     c0 = materials.c0[mat]
     guess = rho0 * (1.0 + p_w / (rho0 * c0**2))
     rho_w = eos_lib.density_from_pressure(materials.pressure_fn(mat), p_w, e_w, guess, c0)
-    iswall = parts.wall
-    v_noslip = jnp.where(iswall[:, None], jnp.stack([vx, vy], axis=-1), parts.v)
-    parts = dataclasses.replace(parts, p=jnp.where(iswall, p_w, parts.p), rho=jnp.where(iswall, rho_w, parts.rho))
+    bnd = parts.boundary
+    v_noslip = jnp.where(bnd[:, None], 2.0 * parts.v + jnp.stack([vx, vy], axis=-1), parts.v)
+    parts = dataclasses.replace(parts, p=jnp.where(bnd, p_w, parts.p), rho=jnp.where(bnd, rho_w, parts.rho))
     return parts, v_noslip

@@ -1,0 +1,66 @@
+"""Contact between different bodies (seed eq. 30; Vignjevic, Campbell & Libersky's SPH contact potential).
+
+The seed's contact potential of particle i is
+
+    phi_i = sum_j (m_j/rho_j) K_s [W(r_ij)/W(dd)]^n
+
+over the NCONT particles j of *other* bodies within the kernel support, dd
+the mean particle spacing (the lattice spacing dx). Written as a pair
+potential energy (per unit depth) that is symmetric in i and j,
+
+    U_ij = K V_i V_j / dd^2 f_ij^n,   f_ij = W(r_ij) / W(dd),   V = m / rho0,
+
+the seed's form is a_i = -grad_i phi_i with K_s = K / (rho_i dd^2), and the force
+on i is the negative gradient, equal and opposite on the pair:
+
+    F_i = -dU_ij/dx_i = -K V_i V_j / dd^2 n f_ij^(n-1) F_ij x_ij / W(dd)
+
+(grad_i W_ij = F_ij x_ij, F_ij < 0: repulsive). K [Pa] is the contact
+pressure scale; the force per unit length of a contact line is ~ n K. The
+volumes use rho0, so U is a function of the positions only and the contact
+energy E_c = sum_{pairs} U_ij is conserved exactly with the kinetic energy
+(up to the time-integration error). It is reported as ``contact`` in the
+diagnostics.
+
+Contact groups: a rigid grain is a body of its own (its id), the solid
+(target) particles form one body, the fixed walls another; the fluid takes
+no part (it meets the grains through the SPH pressure terms instead). A
+pair is in contact when the groups differ and one of the two is a grain:
+grain-target, grain-grain and grain-wall, the pairs the seed's NCONT lists.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+NO_CONTACT = -1  # group of particles that take no part in the contact (fluid, inactive)
+TARGET = -2  # group of the non-rigid solid particles
+WALL = -3  # group of the fixed wall particles
+
+
+def groups(materials, parts):
+    """(N,) int32 contact group: body id for rigid nodes, TARGET, WALL or NO_CONTACT."""
+    solid = materials.is_solid(parts.mat)
+    g = jnp.where(parts.wall, WALL, jnp.where(solid, TARGET, NO_CONTACT))
+    return jnp.where(parts.rigid, parts.body, g).astype(jnp.int32)
+
+
+def pair_terms(model, ctx, pairs, rows):
+    """Contact forces and energies of a block of rows: (fx, fy, u), each (B,).
+
+    fx, fy  force on the row particle [N/m]
+    u       half the contact energy of the row's pairs [J/m] (summed over rows: E_c)
+    rows    (B, K) bool: pairs whose row takes forces (moving or rigid)
+    """
+    gi, gj = pairs.own(ctx["group"])[:, None], pairs.gather(ctx["group"])
+    on = rows & (gi != NO_CONTACT) & (gj != NO_CONTACT) & (gi != gj) & ((gi >= 0) | (gj >= 0))
+    kern = model.kernel_fn
+    h = model.h
+    w_ref = kern.w(jnp.asarray(model.dx * model.dx, pairs.r2.dtype), h)
+    fr = kern.w(pairs.r2, h) / w_ref
+    n = model.contact_exponent
+    scale = model.contact_stiffness / (model.dx * model.dx)
+    vv = jnp.where(on, pairs.own(ctx["vol0"])[:, None] * pairs.gather(ctx["vol0"]), 0.0)
+    u = 0.5 * jnp.sum(scale * vv * fr**n, axis=1)
+    c = -scale * vv * n * fr ** (n - 1.0) * pairs.f / w_ref  # F_i = c x_ij, c >= 0
+    return jnp.sum(c * pairs.dx, axis=1), jnp.sum(c * pairs.dy, axis=1), u
