@@ -127,6 +127,8 @@ class Numerics:
                                            min=0.0, min_exclusive=True)
     contact_exponent: float = spec(4.0, doc="exponent n of (W(r)/W(dx))^n in the contact potential", min=1.0,
                                    max=12.0)
+    contact_reach: float = spec(1.5, doc="support of the contact kernel over dx (the seed's is the SPH kernel's, "
+                                "2 h / dx; 1.5 keeps the contact local: see physics/contact.py)", min=1.0, max=4.0)
 
 
 @dataclasses.dataclass(frozen=True)

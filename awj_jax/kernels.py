@@ -23,6 +23,11 @@ import jax.numpy as jnp
 SUPPORT = 2.0  # support radius in units of h, for every kernel here
 
 
+# r^2 / h^2 below this counts as r = 0 in W(r): W is flat there, and the floor keeps d sqrt(r^2) finite,
+# so masked self/padding pairs at r = 0 do not put NaN into gradients (changes W(0) by ~1e-24).
+_R2_FLOOR = 1e-24
+
+
 @dataclasses.dataclass(frozen=True)
 class CubicSpline:
     """Cubic B-spline (Monaghan & Lattanzio 1985), 2D normalisation.
@@ -39,7 +44,7 @@ class CubicSpline:
         return 10.0 / (7.0 * math.pi * h * h)
 
     def w(self, r2, h):
-        q = jnp.sqrt(jnp.maximum(r2, 0.0)) / h
+        q = jnp.sqrt(jnp.maximum(r2, _R2_FLOOR * h * h)) / h  # floored: finite gradient at r = 0
         inner = 1.0 - 1.5 * q**2 + 0.75 * q**3
         outer = 0.25 * jnp.maximum(2.0 - q, 0.0) ** 3
         return self.sigma(h) * jnp.where(q < 1.0, inner, outer)
@@ -67,7 +72,7 @@ class WendlandC2:
         return 7.0 / (4.0 * math.pi * h * h)
 
     def w(self, r2, h):
-        q = jnp.sqrt(jnp.maximum(r2, 0.0)) / h
+        q = jnp.sqrt(jnp.maximum(r2, _R2_FLOOR * h * h)) / h  # floored: finite gradient at r = 0
         t = jnp.maximum(1.0 - 0.5 * q, 0.0)
         return self.sigma(h) * t**4 * (2.0 * q + 1.0)
 

@@ -51,6 +51,7 @@ class Model:
     contact        compile the contact force between bodies (seed eq. 30, physics/contact.py)
     contact_stiffness  contact pressure scale K [Pa]
     contact_exponent   exponent n of (W(r)/W(dx))^n in the contact potential
+    contact_reach  support of the contact kernel over dx (0: the SPH kernel's, 2 h / dx, as the seed)
     """
 
     domain: Domain
@@ -87,6 +88,12 @@ class Model:
     contact: bool = False
     contact_stiffness: float = 0.0
     contact_exponent: float = 4.0
+    contact_reach: float = 0.0
+
+    @property
+    def contact_h(self) -> float:
+        """Smoothing length of the contact kernel [m]: the SPH h, or contact_reach dx / 2 if set."""
+        return self.h if self.contact_reach <= 0.0 else 0.5 * self.contact_reach * self.dx
 
     @property
     def reflections(self) -> tuple[tuple[int, int], ...]:

@@ -88,7 +88,7 @@ def snapshot_fields(state: SimState, origin) -> dict[str, np.ndarray]:
     p = state.particles
     order = np.argsort(np.asarray(p.pid))
     out = {}
-    for name in ("x", "v", "rho", "e", "p", "c", "mass", "mat", "active", "wall", "pid"):
+    for name in ("x", "v", "rho", "e", "p", "c", "mass", "mat", "active", "wall", "body", "pid"):
         out[name] = np.asarray(getattr(p, name))[order]
     if p.solid is not None:
         sol = p.solid

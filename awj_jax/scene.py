@@ -118,6 +118,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         contact=contact,
         contact_stiffness=float(contact_stiffness),
         contact_exponent=float(n.contact_exponent),
+        contact_reach=float(n.contact_reach),
     )
 
 
@@ -364,5 +365,8 @@ def _check_scene_physics(scene, table):
     if table.has_solids and n.shifting > 0.0:
         raise ConfigError(f"numerics.shifting = {n.shifting} is for enclosed fluid flows; it must be 0 in "
                           "scenes with solids (it would move material points relative to their stress)")
+    if scene.grains and n.contact_reach > 2.0 * scene.discretisation.h_factor + 1e-12:
+        raise ConfigError(f"numerics.contact_reach = {n.contact_reach} must be <= 2 h / dx = "
+                          f"{2.0 * scene.discretisation.h_factor} (the neighbour search reaches 2 h)")
     if table.has_solids and n.density == "summation":
         raise ConfigError("numerics.density = 'summation' is not available in scenes with solids")

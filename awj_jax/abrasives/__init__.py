@@ -5,7 +5,12 @@
   triangulation, the seed's impact vertex;
 * :mod:`~awj_jax.abrasives.nodes` -- surface and interior SPH nodes of a grain;
 * :mod:`~awj_jax.abrasives.layouts` -- random (seed section 3), single-row,
-  double-row, uniform and explicit layouts.
+  double-row, uniform and explicit layouts;
+* :mod:`~awj_jax.abrasives.insert` -- grains into a scene: nodes with their
+  body-frame offsets, body mass and inertia, the fluid they displace.
+
+The dynamics of the grains (segment-summed forces and torques, leap-frog)
+is :mod:`awj_jax.physics.rigid`, their contact :mod:`awj_jax.physics.contact`.
 """
 
 from awj_jax.abrasives.geometry import (

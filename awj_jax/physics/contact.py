@@ -22,6 +22,15 @@ energy E_c = sum_{pairs} U_ij is conserved exactly with the kinetic energy
 (up to the time-integration error). It is reported as ``contact`` in the
 diagnostics.
 
+Reach: the seed evaluates W with the SPH kernel, so bodies feel each other
+from 2h (2.6 dx) away, a cushion ~1.6 dx thicker than the particle spacing
+that blunts a grain's tip. Here W is the same kernel with its own smoothing
+length h_c = reach dx / 2 (``numerics.contact_reach``, default 1.5: support
+1.5 dx; reach = 2 h / dx gives the seed's form). On the grain-impact-tc4
+case (normal incidence, s/dx = 24 and 32) the tip penetration is
+8.75 / 9.64 um (10 % apart) with the seed's reach and 10.50 / 10.81 um (3 %
+apart) with 1.5, and the energy drift falls from ~2 % to ~0.2 %.
+
 Contact groups: a rigid grain is a body of its own (its id), the solid
 (target) particles form one body, the fixed walls another; the fluid takes
 no part (it meets the grains through the SPH pressure terms instead). A
@@ -55,12 +64,13 @@ def pair_terms(model, ctx, pairs, rows):
     gi, gj = pairs.own(ctx["group"])[:, None], pairs.gather(ctx["group"])
     on = rows & (gi != NO_CONTACT) & (gj != NO_CONTACT) & (gi != gj) & ((gi >= 0) | (gj >= 0))
     kern = model.kernel_fn
-    h = model.h
+    h = model.contact_h
     w_ref = kern.w(jnp.asarray(model.dx * model.dx, pairs.r2.dtype), h)
     fr = kern.w(pairs.r2, h) / w_ref
+    grad = pairs.f if h == model.h else kern.grad_factor(pairs.r2, h)
     n = model.contact_exponent
     scale = model.contact_stiffness / (model.dx * model.dx)
     vv = jnp.where(on, pairs.own(ctx["vol0"])[:, None] * pairs.gather(ctx["vol0"]), 0.0)
     u = 0.5 * jnp.sum(scale * vv * fr**n, axis=1)
-    c = -scale * vv * n * fr ** (n - 1.0) * pairs.f / w_ref  # F_i = c x_ij, c >= 0
+    c = -scale * vv * n * fr ** (n - 1.0) * grad / w_ref  # F_i = c x_ij, c >= 0
     return jnp.sum(c * pairs.dx, axis=1), jnp.sum(c * pairs.dy, axis=1), u

@@ -62,6 +62,8 @@ class Case:
 def _registry() -> dict[str, Case]:
     from awj_jax.validation import (
         elastic_wave,
+        grain_impact,
+        grain_motion,
         jc_patch,
         oscillating_plate,
         rubber_rings,
@@ -74,7 +76,9 @@ def _registry() -> dict[str, Case]:
     cases = [water_hammer.CASE, taylor_green.CASE,
              jc_patch.UNIAXIAL, jc_patch.SHEAR,
              elastic_wave.CASE, water_on_tc4.CASE,
-             oscillating_plate.CASE, rubber_rings.CASE, taylor_bar.CASE]
+             oscillating_plate.CASE, rubber_rings.CASE, taylor_bar.CASE,
+             grain_motion.FREE_MOTION, grain_motion.COLLISION,
+             grain_impact.QUASISTATIC, grain_impact.TC4]
     return {c.name: c for c in cases}
 
 
