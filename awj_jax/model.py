@@ -52,6 +52,7 @@ class Model:
     contact_stiffness  contact pressure scale K [Pa]
     contact_exponent   exponent n of (W(r)/W(dx))^n in the contact potential
     contact_reach  support of the contact kernel over dx (0: the SPH kernel's, 2 h / dx, as the seed)
+    n_nodes        number of rigid-node particles (static: the node passes run over their rows only)
     """
 
     domain: Domain
@@ -89,6 +90,7 @@ class Model:
     contact_stiffness: float = 0.0
     contact_exponent: float = 4.0
     contact_reach: float = 0.0
+    n_nodes: int = 0
 
     @property
     def contact_h(self) -> float:

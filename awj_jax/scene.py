@@ -77,7 +77,8 @@ def resolve_row_block(requested: int) -> int:
 
 
 def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: MaterialTable | None = None,
-                has_clamps: bool = False, contact: bool = False, contact_stiffness: float = 0.0) -> Model:
+                has_clamps: bool = False, contact: bool = False, contact_stiffness: float = 0.0,
+                n_nodes: int = 0) -> Model:
     n = scene.numerics
     h = scene.h
     size = scene.domain.size
@@ -119,6 +120,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         contact_stiffness=float(contact_stiffness),
         contact_exponent=float(n.contact_exponent),
         contact_reach=float(n.contact_reach),
+        n_nodes=int(n_nodes),
     )
 
 
@@ -179,7 +181,8 @@ def build(scene: Scene) -> Built:
     n = len(x)
     contact, stiffness = _contact_settings(scene, table, mats, wall, mat, body)
     model = build_model(scene, has_walls=bool(wall.any()), n_particles=n, materials=table,
-                        has_clamps=bool(clamp.any()), contact=contact, contact_stiffness=stiffness)
+                        has_clamps=bool(clamp.any()), contact=contact, contact_stiffness=stiffness,
+                        n_nodes=int((body >= 0).sum()))
 
     def f(a):
         return jnp.asarray(a, dtype=dtype)
@@ -309,16 +312,16 @@ def _insert_grains(scene: Scene, x, is_fluid):
 
 
 def _check_grains_apart(groups, dx):
-    """No node of one grain within CLEARANCE dx of another grain (the polygons must not overlap)."""
+    """No node of one grain inside another grain (the polygons must not overlap; they may touch, as the
+    layouts allow: grain centres a circumscribed diameter apart)."""
     for a, (_, _, _, gs_a) in enumerate(groups):
         for b, (shape_b, c_b, t_b, _) in enumerate(groups):
             h = signed_distance(shape_b, c_b, t_b, gs_a.x)  # (n_a, G_b)
             own = gs_a.body[:, None] == np.arange(len(c_b))[None, :] if a == b else np.zeros(h.shape, bool)
-            close = (h < CLEARANCE * dx) & ~own
+            close = (h < -1e-6 * dx) & ~own
             if close.any():
                 k, j = np.argwhere(close)[0]
-                raise ConfigError(f"grains[{a}] grain {int(gs_a.body[k])} and grains[{b}] grain {int(j)} overlap or "
-                                  f"touch (closer than {CLEARANCE} dx)")
+                raise ConfigError(f"grains[{a}] grain {int(gs_a.body[k])} and grains[{b}] grain {int(j)} overlap")
 
 
 def _contact_settings(scene, table, mats, wall, mat, body):

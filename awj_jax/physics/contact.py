@@ -42,6 +42,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from awj_jax.physics.pairs import map_rows
+
 NO_CONTACT = -1  # group of particles that take no part in the contact (fluid, inactive)
 TARGET = -2  # group of the non-rigid solid particles
 WALL = -3  # group of the fixed wall particles
@@ -54,15 +56,38 @@ def groups(materials, parts):
     return jnp.where(parts.rigid, parts.body, g).astype(jnp.int32)
 
 
-def pair_terms(model, ctx, pairs, rows):
-    """Contact forces and energies of a block of rows: (fx, fy, u), each (B,).
+def forces(model, ctx, parts, idx, nodes, pairs_of):
+    """Contact forces (N, 2) [N/m] and each row's share of the contact energy (N,) [J/m].
 
-    fx, fy  force on the row particle [N/m]
-    u       half the contact energy of the row's pairs [J/m] (summed over rows: E_c)
-    rows    (B, K) bool: pairs whose row takes forces (moving or rigid)
+    One pass over the rigid nodes' rows only (``nodes`` (G_n,) indices, ``idx`` the (N, K) neighbour
+    list, ``pairs_of(idx_rows, rows)`` the Pairs builder): a node row takes the force of all its
+    contact pairs, and a partner that is not a node (target, wall) takes the opposite force by a
+    scatter-add. A node-node pair (two grains) is seen from both rows, each with half its energy.
+    """
+    n = parts.n
+
+    def block(idx_b, r):
+        pairs = pairs_of(idx_b, nodes[r])
+        fx, fy, u = pair_terms(model, ctx, pairs)
+        return fx, fy, u, pairs.j
+
+    fx, fy, u, j = map_rows(model.row_block, block, idx[nodes])  # (G_n, K) each
+    partner_node = ctx["rigid"][j]
+    own = jnp.zeros((n, 2), fx.dtype).at[nodes].set(jnp.stack([jnp.sum(fx, 1), jnp.sum(fy, 1)], -1))
+    react = jnp.where(partner_node, 0.0, -1.0)
+    force = own.at[j.reshape(-1)].add(jnp.stack([(react * fx).reshape(-1), (react * fy).reshape(-1)], -1))
+    energy = jnp.sum(jnp.where(partner_node, 0.5, 1.0) * u, axis=1)
+    return force, jnp.zeros((n,), u.dtype).at[nodes].set(energy)
+
+
+def pair_terms(model, ctx, pairs):
+    """Contact forces and energies of the pairs of a block of rows: (fx, fy, u), each (B, K).
+
+    fx, fy  force on the row particle from the partner [N/m]
+    u       the pair's contact energy U_ij [J/m]
     """
     gi, gj = pairs.own(ctx["group"])[:, None], pairs.gather(ctx["group"])
-    on = rows & (gi != NO_CONTACT) & (gj != NO_CONTACT) & (gi != gj) & ((gi >= 0) | (gj >= 0))
+    on = pairs.mask & (gi != NO_CONTACT) & (gj != NO_CONTACT) & (gi != gj) & ((gi >= 0) | (gj >= 0))
     kern = model.kernel_fn
     h = model.contact_h
     w_ref = kern.w(jnp.asarray(model.dx * model.dx, pairs.r2.dtype), h)
@@ -71,6 +96,6 @@ def pair_terms(model, ctx, pairs, rows):
     n = model.contact_exponent
     scale = model.contact_stiffness / (model.dx * model.dx)
     vv = jnp.where(on, pairs.own(ctx["vol0"])[:, None] * pairs.gather(ctx["vol0"]), 0.0)
-    u = 0.5 * jnp.sum(scale * vv * fr**n, axis=1)
+    u = scale * vv * fr**n
     c = -scale * vv * n * fr ** (n - 1.0) * grad / w_ref  # F_i = c x_ij, c >= 0
-    return jnp.sum(c * pairs.dx, axis=1), jnp.sum(c * pairs.dy, axis=1), u
+    return c * pairs.dx, c * pairs.dy, u

@@ -100,9 +100,18 @@ def rates(model, materials, parts, idx, accel=None):
     fluid = None
     if model.rigid:
         fluid = parts.moving & interacting & ~materials.is_solid(parts.mat)
-    if model.walls or model.rigid:
+    nodes = None
+    if model.rigid:
+        # the rigid nodes' indices (their count is static; particle sorting moves them around)
+        nodes = jnp.nonzero(parts.rigid, size=model.n_nodes)[0]
+    if model.walls:
         sums = map_rows(model.row_block,
                         lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r), fluid, accel), idx)
+        parts, v_visc = walls_lib.apply(materials, parts, *sums)
+    elif model.rigid:  # only the nodes are boundaries: a pass over their rows
+        sums = map_rows(model.row_block, lambda ib, r: walls_lib.shepard(
+            model, parts, pairs_of(ib, nodes[r]), fluid, accel), idx[nodes])
+        sums = [jnp.zeros_like(parts.rho).at[nodes].set(a) for a in sums]
         parts, v_visc = walls_lib.apply(materials, parts, *sums)
     ctx = _context(model, materials, parts, v_visc)
     if model.rigid:
@@ -132,8 +141,6 @@ def rates(model, materials, parts, idx, accel=None):
                 if refl[axis] < 0:
                     near = near & jnp.any(xr[:, axis] < model.cutoff)
             out = [a + b for a, b in zip(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))]
-        if model.contact:
-            out = out + list(contact_lib.pair_terms(model, ctx, pairs, _row_mask(ctx["rows"], pairs)))
         shift = None
         if model.shifting > 0.0:
             shift = shifting_lib.shift(model, parts, pairs, _row_mask(parts.moving, pairs))
@@ -141,7 +148,7 @@ def rates(model, materials, parts, idx, accel=None):
 
     sums, shift = map_rows(model.row_block, block, idx)
     if model.contact:
-        sums, (cfx, cfy, cu) = sums[:-3], sums[-3:]
+        cf, cu = contact_lib.forces(model, ctx, parts, idx, nodes, pairs_of)
     dvx, dvy, drho, de = sums[:4]
     vr_over_r = ctx["inv_r"] * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
     dS = None
@@ -163,7 +170,6 @@ def rates(model, materials, parts, idx, accel=None):
         # dynamics turns it into the node's rigid-body acceleration
         force = parts.mass[:, None] * jnp.stack([dvx, dvy], axis=-1)
         if model.contact:
-            cf = jnp.stack([cfx, cfy], axis=-1)
             force = force + cf
             accel_c = cf / parts.mass[:, None]
             dvx, dvy = dvx + accel_c[:, 0], dvy + accel_c[:, 1]
