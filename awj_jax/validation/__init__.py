@@ -44,11 +44,20 @@ class CaseResult:
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self))
 
+    @property
+    def error_text(self) -> str:
+        """The error as a percentage, or (reference 0: a drift) as a number."""
+        return f"{self.rel_error:.1e}" if self.reference == 0 else f"{100 * self.rel_error:.2f} %"
+
+    @property
+    def tolerance_text(self) -> str:
+        return f"{self.tolerance:.0e}" if self.reference == 0 else f"{100 * self.tolerance:.0f} %"
+
     def summary(self) -> str:
         status = "PASS" if self.passed else "FAIL"
         return (f"{status} {self.case}: {self.metric} measured {self.measured:.6g} {self.units}, "
-                f"reference {self.reference:.6g} {self.units}, error {100 * self.rel_error:.2f} % "
-                f"(tolerance {100 * self.tolerance:.1f} %); {self.particles} particles, "
+                f"reference {self.reference:.6g} {self.units}, error {self.error_text} "
+                f"(tolerance {self.tolerance_text}); {self.particles} particles, "
                 f"{self.steps} steps, {self.wall_s:.1f} s")
 
 
@@ -105,7 +114,7 @@ def markdown_table(results: list[CaseResult]) -> str:
     for r in results:
         lines.append(
             f"| {r.case} | {r.metric} | {r.measured:.4g} {r.units} | {r.reference:.4g} {r.units} | "
-            f"{100 * r.rel_error:.2f} % | {100 * r.tolerance:.0f} % | {'pass' if r.passed else 'FAIL'} | "
+            f"{r.error_text} | {r.tolerance_text} | {'pass' if r.passed else 'FAIL'} | "
             f"{r.particles} | {r.steps} | {r.wall_s:.0f} |")
     return "\n".join(lines) + "\n"
 

@@ -26,7 +26,11 @@ velocity), each at three resolutions. Reported per run:
   bottom of a narrow V also holds particles of its walls;
 * rebound speed, rebound angle (from the target surface, the seed's
   alpha_r), spin, and whether the grain had left the target (no contact
-  energy) at the end.
+  energy) at the end;
+* energy: the largest drift of kinetic + internal + contact energy in the
+  box, the energy carried out by particles that left the box (ejected
+  fragments keep the velocity and energy they left with) and the closure
+  at the end with it.
 
 The metric is the resolution study's convergence: the normal-impact crater
 depths of the finest two resolutions must agree within 10 %.
@@ -98,6 +102,12 @@ def _impact(scene, samples=SAMPLES):
     edges = x_impact + 2.0 * dx * np.arange(-n_col, n_col + 1)
     V = np.asarray(state.bodies.V, np.float64)[0]
     energy = d["kinetic"] + d["internal"] + d["contact"]
+    # particles that left the domain keep the velocity and energy they left with (they are no longer
+    # integrated): the energy they carried out of the box
+    gone = ~np.asarray(p.active) & (np.asarray(p.body) < 0)
+    m_out = np.asarray(p.mass, np.float64)[gone]
+    v_out = np.asarray(p.v, np.float64)[gone]
+    e_out = float(np.sum(0.5 * m_out * np.sum(v_out**2, axis=1) + m_out * np.asarray(p.e, np.float64)[gone]))
     return {
         "crater_depth": crater_depth(x, use, edges, dx, surface0),
         "tip_penetration": deepest,
@@ -105,6 +115,8 @@ def _impact(scene, samples=SAMPLES):
         "rebound_angle_deg": float(math.degrees(math.atan2(V[1], abs(V[0])))),
         "spin": float(np.asarray(state.bodies.omega)[0]),
         "energy_drift": float(np.max(np.abs(energy - energy[0])) / energy[0]),
+        "energy_outflow": e_out / float(energy[0]),
+        "energy_closure_end": float(abs(energy[-1] + e_out - energy[0]) / energy[0]),
         "n_failed": int(np.asarray(p.solid.failed).sum()) if p.solid is not None else 0,
         "separated": bool(float(d["contact"][-1]) == 0.0),
         # target particles that left the domain (ejected): their energy leaves the sums with them
@@ -128,7 +140,7 @@ def run_quasistatic(overrides=()) -> CaseResult:
     estimate = quasi_static_depth(side, speed, rho_p, target.jc_a)
     out = _impact(scene)
     return CaseResult.compare(
-        "grain-impact-quasistatic", "max |E(t) - E(0)| / E(0), E = kinetic + internal + contact",
+        "grain-impact-quasistatic", "largest relative drift of E = kinetic + internal + contact energy",
         out["energy_drift"], 0.0, 0.03, particles=out["particles"], steps=out["steps"], wall_s=out["wall_s"],
         reference_source="energy conservation; depth beside d = s V sqrt(3 rho_p/(8 P)), P = 3Y (REFERENCE.md)",
         details={"tip_penetration_m": out["tip_penetration"], "crater_depth_m": out["crater_depth"],
@@ -155,10 +167,11 @@ def run_tc4(overrides=()) -> CaseResult:
                 f"discretisation.dx={dx!r}", f"grains[0].velocity=[{vel[0]!r}, {vel[1]!r}]",
                 f"grains[0].angles=[{tip!r}]"))
             out = _impact(sc)
+            keys = ("rebound_speed", "rebound_angle_deg", "spin", "separated", "energy_drift", "energy_outflow",
+                    "energy_closure_end", "n_failed", "n_outflow")
             runs[f"{incidence}_{label}"] = {
                 "crater_depth_m": out["tip_penetration"], "residual_crater_depth_m": out["crater_depth"]} | {
-                k: out[k] for k in ("rebound_speed", "rebound_angle_deg", "spin", "separated", "energy_drift",
-                                    "n_failed", "n_outflow")} | {"dx": dx, "side_over_dx": side / dx}
+                k: out[k] for k in keys} | {"dx": dx, "side_over_dx": side / dx}
             particles = max(particles, out["particles"])
             steps += out["steps"]
             wall += out["wall_s"]
