@@ -29,10 +29,10 @@ import json
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from machine import machine_info
+from timing import warm_then_time
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -87,8 +87,6 @@ seed = 0
 
 def point(target: int, grains: bool, precision: str, steps: int, n_grains: int) -> dict:
     """One measurement, in its own process."""
-    import jax
-
     from awj_jax.config import parse_scene
     from awj_jax.simulate import prepare
 
@@ -96,20 +94,7 @@ def point(target: int, grains: bool, precision: str, steps: int, n_grains: int) 
     prep = prepare(parse_scene(text))
     runner = prep.runner
     state, nbrs = prep.start()
-    chunk = min(steps, 50)
-    t0 = time.perf_counter()
-    warm = runner.run(state, nbrs, t_end=1.0, max_steps=chunk)
-    jax.block_until_ready(warm.state)
-    compile_s = time.perf_counter() - t0
-    start, nbrs = warm.state, warm.nbrs
-    before, reruns = runner.reallocations, 0
-    while True:
-        res = runner.run(start, nbrs, t_end=1.0, max_steps=steps)
-        if runner.reallocations == before or reruns >= 3:
-            break
-        reruns += 1
-        before = runner.reallocations
-        nbrs = runner.allocate(start.particles.x, start.particles.active)
+    res, start, _, compile_s, reruns, _ = warm_then_time(runner, state, nbrs, steps, min(steps, 50))
     parts = prep.built.particles
     n_nodes = int((parts.body >= 0).sum())
     return {"grains": n_grains if grains else 0, "precision": precision, "dx_m": dx, "particles": res.particles,

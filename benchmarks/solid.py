@@ -53,6 +53,7 @@ import time
 from pathlib import Path
 
 from machine import machine_info
+from timing import warm_then_time
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -115,11 +116,9 @@ velocity = [0.0, {-VELOCITY!r}]
 
 def throughput_point(geometry: str, target: int, precision: str, steps: int) -> dict:
     """One measurement (run in its own process): build, warm up, time ``steps`` steps."""
-    import jax
     import numpy as np
 
     from awj_jax.config import parse_scene
-    from awj_jax.rollout import _sort
     from awj_jax.simulate import prepare
 
     chunk = min(steps, 100)
@@ -127,21 +126,7 @@ def throughput_point(geometry: str, target: int, precision: str, steps: int) -> 
     prep = prepare(parse_scene(text))
     runner = prep.runner
     state, nbrs = prep.start()
-    t0 = time.perf_counter()
-    warm = runner.run(state, nbrs, t_end=1.0, max_steps=chunk)  # compile + one chunk (+ any reallocation)
-    jax.block_until_ready(_sort(runner.search, warm.state, warm.nbrs))  # compile the cell-sort pass too
-    compile_s = time.perf_counter() - t0
-    start, nbrs = warm.state, warm.nbrs
-    before = runner.reallocations
-    reruns = 0
-    while True:
-        res = runner.run(start, nbrs, t_end=1.0, max_steps=steps)
-        if runner.reallocations == before or reruns >= 3:
-            break
-        # The list grew (and the chunk recompiled) inside the timed pass: redo it with the grown capacity.
-        reruns += 1
-        before = runner.reallocations
-        nbrs = runner.allocate(start.particles.x, start.particles.active)
+    res, start, warm, compile_s, reruns, realloc_timed = warm_then_time(runner, state, nbrs, steps, chunk)
     sol = res.state.particles.solid
     eps_p = np.asarray(sol.eps_p)
     return {"geometry": geometry, "precision": precision, "material": MATERIAL, "impact_velocity_m_s": VELOCITY,
@@ -150,7 +135,7 @@ def throughput_point(geometry: str, target: int, precision: str, steps: int) -> 
             "sim_time_s": [float(start.time), float(res.state.time)],
             "neighbors_per_particle_capacity": int(res.nbrs.idx.shape[1]), "compile_and_warmup_s": compile_s,
             "reallocations_warmup": int(warm.reallocations), "timed_pass_reruns": reruns,
-            "reallocations_timed": runner.reallocations - before,
+            "reallocations_timed": realloc_timed,
             "plastic_fraction_end": float((eps_p > 0).mean()), "eps_p_max_end": float(eps_p.max()),
             "damage_max_end": float(np.asarray(sol.damage).max()),
             "failed_end": int(np.asarray(sol.failed).sum())}

@@ -12,6 +12,8 @@ import json
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 from awj_jax.schema import ConfigError
 
 
@@ -66,6 +68,22 @@ class Case:
     name: str
     description: str
     run: Callable[[tuple[str, ...]], CaseResult]
+
+
+def run_in_pieces(prep, state, nbrs, t_end: float, pieces: int):
+    """Run a prepared scene to ``t_end`` in ``pieces`` equal stretches of time, for cases that look at
+    the state along the way. Yields (state, RunResult of the stretch) after each; the stretches'
+    steps, wall time and diagnostics are the run's, piece by piece."""
+    for k in range(1, pieces + 1):
+        res = prep.runner.run(state, nbrs, t_end * k / pieces)
+        state, nbrs = res.state, res.nbrs
+        yield state, res
+
+
+def joined_diagnostics(results) -> dict:
+    """The diagnostics of consecutive RunResults as one series per name."""
+    rows = [r.diagnostics for r in results if r.diagnostics]
+    return {k: np.concatenate([a[k] for a in rows]) for k in rows[0]}
 
 
 def _registry() -> dict[str, Case]:

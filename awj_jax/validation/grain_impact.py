@@ -47,7 +47,7 @@ from awj_jax.materials import resolve
 from awj_jax.profile import crater_depth
 from awj_jax.scene import grain_shape
 from awj_jax.simulate import prepare
-from awj_jax.validation import Case, CaseResult
+from awj_jax.validation import Case, CaseResult, joined_diagnostics, run_in_pieces
 
 SAMPLES = 60  # how often the tip penetration is sampled over a run
 
@@ -76,20 +76,16 @@ def _impact(scene, samples=SAMPLES):
     surface0 = _target_surface(built)
     deepest = surface0 - _tip_height(scene, built, state.bodies)
     x_impact = float(np.asarray(state.bodies.X)[0, 0]) + built.origin[0]
-    t_end = scene.time.t_end
-    diags, steps, wall = [], 0, 0.0
-    for k in range(1, samples + 1):
-        res = prep.runner.run(state, nbrs, t_end * k / samples)
-        state, nbrs = res.state, res.nbrs
-        steps += res.steps
-        wall += res.wall_s
-        if res.diagnostics:
-            diags.append(res.diagnostics)
+    pieces = []
+    start = state
+    for state, res in run_in_pieces(prep, start, nbrs, scene.time.t_end, samples):
+        pieces.append(res)
         depth = surface0 - _tip_height(scene, built, state.bodies)
         if depth > deepest:
             deepest = depth
             x_impact = float(np.asarray(state.bodies.X)[0, 0]) + built.origin[0]
-    d = {k: np.concatenate([a[k] for a in diags]) for k in diags[0]}
+    d = joined_diagnostics(pieces)
+    steps, wall = sum(r.steps for r in pieces), sum(r.wall_s for r in pieces)
     p = state.particles
     use = (np.asarray(p.body) < 0) & np.asarray(p.active) & ~np.asarray(p.clamped)
     if p.solid is not None:

@@ -26,7 +26,7 @@ from awj_jax.abrasives.insert import signed_distance
 from awj_jax.config import load_scene
 from awj_jax.scene import grain_shape
 from awj_jax.simulate import prepare
-from awj_jax.validation import Case, CaseResult
+from awj_jax.validation import Case, CaseResult, joined_diagnostics, run_in_pieces
 
 SAMPLES = 40  # how often the collision geometry is checked over the run
 
@@ -94,18 +94,14 @@ def run_collision(overrides=()) -> CaseResult:
     prep = prepare(scene)
     state, nbrs = prep.start()
     dx = scene.discretisation.dx
-    t_end = scene.time.t_end
-    diags, steps, wall = [], 0, 0.0
     gap = _min_gap(scene, state)
-    for k in range(1, SAMPLES + 1):
-        res = prep.runner.run(state, nbrs, t_end * k / SAMPLES)
-        state, nbrs = res.state, res.nbrs
-        steps += res.steps
-        wall += res.wall_s
-        if res.diagnostics:
-            diags.append(res.diagnostics)
+    pieces = []
+    start = state
+    for state, res in run_in_pieces(prep, start, nbrs, scene.time.t_end, SAMPLES):
+        pieces.append(res)
         gap = min(gap, _min_gap(scene, state))
-    d = {k: np.concatenate([a[k] for a in diags]) for k in diags[0]}
+    d = joined_diagnostics(pieces)
+    steps, wall = sum(r.steps for r in pieces), sum(r.wall_s for r in pieces)
     b0 = prep.built.bodies
     m = np.asarray(b0.mass, np.float64)
     V0 = np.asarray(b0.V, np.float64)

@@ -1,0 +1,36 @@
+"""Steady-state timing of a prepared scene, shared by the benchmarks."""
+
+from __future__ import annotations
+
+import time
+
+
+def warm_then_time(runner, state, nbrs, steps: int, chunk: int):
+    """Compile and run one warm-up chunk, then time ``steps`` steps from the state it reached.
+
+    The warm-up lets the neighbour list settle its capacity and compiles the cell-sort pass. A
+    timed pass during which the list grew (a reallocation recompiles the chunk) is rerun from the
+    same start with the grown capacity, up to three times, so the figure is steady-state stepping
+    (neighbour updates included, compilation excluded).
+
+    Returns (RunResult of the timed pass, start state, warm-up RunResult, compile_s, reruns,
+    reallocations during the kept timed pass).
+    """
+    import jax
+
+    from awj_jax.rollout import _sort
+
+    t0 = time.perf_counter()
+    warm = runner.run(state, nbrs, t_end=1.0, max_steps=chunk)  # compile + one chunk (+ any reallocation)
+    jax.block_until_ready(_sort(runner.search, warm.state, warm.nbrs))  # compile the cell-sort pass too
+    compile_s = time.perf_counter() - t0
+    start, nbrs = warm.state, warm.nbrs
+    before, reruns = runner.reallocations, 0
+    while True:
+        res = runner.run(start, nbrs, t_end=1.0, max_steps=steps)
+        if runner.reallocations == before or reruns >= 3:
+            break
+        reruns += 1
+        before = runner.reallocations
+        nbrs = runner.allocate(start.particles.x, start.particles.active)
+    return res, start, warm, compile_s, reruns, runner.reallocations - before
