@@ -165,7 +165,7 @@ def build(scene: Scene) -> Built:
     offset = np.zeros((len(x), 2))
     if scene.grains:
         fluid_mat = next((names.index(b.material) for b in scene.blocks if b.role == "fluid"), 0)
-        is_fluid = ~wall & ~np.asarray([mats[m].is_solid for m in mat], bool)
+        is_fluid = ~wall & ~np.asarray([m.is_solid for m in mats], bool)[mat]
         keep, grains = _insert_grains(scene, x, is_fluid)
         x, rho, clamp, mat, wall, vel = x[keep], rho[keep], clamp[keep], mat[keep], wall[keep], vel[keep]
         ng = len(grains["x"])

@@ -97,11 +97,9 @@ def rates(model, materials, parts, idx, accel=None):
     parts = replace(parts, p=jnp.where(parts.boundary, parts.p, p), c=c)
 
     v_visc = parts.v
-    fluid = None
+    fluid = nodes = None
     if model.rigid:
         fluid = parts.moving & interacting & ~materials.is_solid(parts.mat)
-    nodes = None
-    if model.rigid:
         # the rigid nodes' indices (their count is static; particle sorting moves them around)
         nodes = jnp.nonzero(parts.rigid, size=model.n_nodes)[0]
     if model.walls:
@@ -169,14 +167,11 @@ def rates(model, materials, parts, idx, accel=None):
         # rigid nodes: the force of the fluid pairs (m_k times the pair sum) plus contact; the body
         # dynamics turns it into the node's rigid-body acceleration
         force = parts.mass[:, None] * jnp.stack([dvx, dvy], axis=-1)
-        if model.contact:
-            force = force + cf
-            accel_c = cf / parts.mass[:, None]
-            dvx, dvy = dvx + accel_c[:, 0], dvy + accel_c[:, 1]
-            contact = jnp.where(interacting, cu, 0.0)
+        contact = jnp.zeros_like(parts.rho)
+        if model.contact:  # cu is nonzero on interacting node rows only (masked pairs carry none)
+            force, contact = force + cf, cu
+            dvx, dvy = dvx + cf[:, 0] / parts.mass, dvy + cf[:, 1] / parts.mass
         force = jnp.where((parts.rigid & interacting)[:, None], force, 0.0)
-        if contact is None:
-            contact = jnp.zeros_like(parts.rho)
     out = Rates(
         dv=jnp.where(moving[:, None], jnp.stack([dvx, dvy], axis=-1), 0.0),
         drho=jnp.where(moving, drho, 0.0),
