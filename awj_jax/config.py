@@ -127,6 +127,9 @@ class Numerics:
                                            min=0.0, min_exclusive=True)
     contact_exponent: float = spec(4.0, doc="exponent n of (W(r)/W(dx))^n in the contact potential", min=1.0,
                                    max=12.0)
+    node_acceleration: bool = spec(
+        False, doc="include the grains' (previous-step) acceleration a_w in the pressure extrapolated to their "
+        "nodes (Adami 2012 moving walls). Off: lagged a_w is unstable when grains collide in water")
     contact_reach: float = spec(1.5, doc="support of the contact kernel over dx (the seed's is the SPH kernel's, "
                                 "2 h / dx; 1.5 keeps the contact local: see physics/contact.py)", min=1.0, max=4.0)
 

@@ -39,13 +39,16 @@ def compute_rates(model, materials, parts, idx):
 def _rates_and_bodies(model, materials, parts, idx, bodies):
     """Rates, particles and (with rigid bodies) the bodies' accelerations at one state.
 
-    The rigid nodes' moving-boundary acceleration is taken from the bodies' previous accelerations;
+    With ``model.node_acceleration`` the rigid nodes' moving-boundary term (g - a_w) takes a_w from the
+    bodies' previous accelerations (lagged, explicit: an impulsive grain-grain contact then feeds back
+    through the water into an added-mass blow-up, measured on paper-random; off by default);
     the nodes' dv is set to their new rigid-body acceleration (for the time-step criteria).
     """
     if bodies is None:
         r, parts = compute_rates(model, materials, parts, idx)
         return r, parts, None
-    r, parts = fluid.rates(model, materials, parts, idx, rigid_lib.node_acceleration(parts, bodies))
+    accel = rigid_lib.node_acceleration(parts, bodies) if model.node_acceleration else None
+    r, parts = fluid.rates(model, materials, parts, idx, accel)
     bodies = rigid_lib.accelerations(model, parts, bodies, r.force, jnp.sum(r.contact))
     dv = jnp.where(parts.rigid[:, None], rigid_lib.node_acceleration(parts, bodies), r.dv)
     return replace(r, dv=dv), parts, bodies
@@ -166,6 +169,8 @@ def diagnostics(state: SimState):
     p_max    maximum pressure over active particles [Pa]
     n_active number of active particles
     n_failed number of failed (eroded) particles (scenes with solids)
+    mass_eroded   mass of failed particles still in the box [kg/m] (scenes with solids)
+    mass_outflow  mass of particles that left the box [kg/m]
     with rigid bodies, kinetic and px, py include the bodies', and
     contact  contact potential energy [J/m]
     angular  total angular momentum of particles and bodies about the domain origin [kg m/s]
@@ -178,6 +183,7 @@ def diagnostics(state: SimState):
     if p.solid is not None:
         extra["n_failed"] = jnp.sum(p.solid.failed.astype(jnp.int32))
         extra["eps_p_max"] = jnp.max(jnp.where(p.active, p.solid.eps_p, 0.0))
+        extra["mass_eroded"] = jnp.sum(jnp.where(p.active & p.solid.failed, p.mass, 0.0))
     if state.bodies is not None:
         b = state.bodies
         kinetic = kinetic + rigid_lib.kinetic_energy(b)
@@ -194,6 +200,7 @@ def diagnostics(state: SimState):
         "py": py,
         "p_max": jnp.max(jnp.where(p.active, p.p, -jnp.inf)),
         "n_active": jnp.sum(p.active.astype(jnp.int32)),
+        "mass_outflow": jnp.sum(jnp.where(p.active, 0.0, p.mass)),
     }
 
 

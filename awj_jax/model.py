@@ -53,6 +53,7 @@ class Model:
     contact_exponent   exponent n of (W(r)/W(dx))^n in the contact potential
     contact_reach  support of the contact kernel over dx (0: the SPH kernel's, 2 h / dx, as the seed)
     n_nodes        number of rigid-node particles (static: the node passes run over their rows only)
+    node_acceleration  the grains' acceleration enters their nodes' extrapolated pressure
     """
 
     domain: Domain
@@ -91,6 +92,7 @@ class Model:
     contact_exponent: float = 4.0
     contact_reach: float = 0.0
     n_nodes: int = 0
+    node_acceleration: bool = False
 
     @property
     def contact_h(self) -> float:
