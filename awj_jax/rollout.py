@@ -90,6 +90,8 @@ def snapshot_fields(state: SimState, origin) -> dict[str, np.ndarray]:
     out = {}
     for name in ("x", "v", "rho", "e", "p", "c", "mass", "mat", "active", "wall", "body", "pid"):
         out[name] = np.asarray(getattr(p, name))[order]
+    if p.clamped is not None:
+        out["clamped"] = np.asarray(p.clamped)[order]
     if p.solid is not None:
         sol = p.solid
         S = np.asarray(sol.S)[order]
@@ -227,11 +229,10 @@ class Runner:
             if self.sort_every and chunks % self.sort_every == 0:
                 state, nbrs = _sort(self.search, state, nbrs)
             if bar is not None:
-                bar.update(float(state.time) - bar.n)
                 post = {"step": int(state.step), "dt": f"{float(state.dt):.3g}"}
                 if failures:
                     post["failed"] = failures[-1]["total"]
-                bar.set_postfix(**post)
+                bar.update(float(state.time), **post)
             if taken == 0:
                 break
         if snapshots:
@@ -257,9 +258,35 @@ class Runner:
                              "new_ids": ids[:20], "new": len(ids)})
 
 
-def _progress(total, enabled):
-    if not enabled:
-        return None
-    from tqdm.auto import tqdm
+_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "us"), (1e-9, "ns"))
 
-    return tqdm(total=total, unit="s", unit_scale=True, desc="sim time", leave=True)
+
+def time_unit(t: float) -> tuple[float, str]:
+    """(scale [s], name) of the largest of s, ms, us, ns in which ``t`` [s] is at least 1."""
+    for scale, name in _TIME_UNITS:
+        if t >= scale:
+            return scale, name
+    return _TIME_UNITS[-1]
+
+
+class _Progress:
+    """tqdm bar of simulated time, shown in the unit that suits the run (us for a cutting run)."""
+
+    def __init__(self, t_end: float):
+        from tqdm.auto import tqdm
+
+        self.scale, unit = time_unit(t_end)
+        self.bar = tqdm(total=round(t_end / self.scale, 6), unit=unit, desc="sim time", leave=True,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/{total:.3g} {unit} "
+                                   "[{elapsed}<{remaining}{postfix}]")
+
+    def update(self, t: float, **post):
+        self.bar.update(min(t / self.scale, self.bar.total) - self.bar.n)
+        self.bar.set_postfix(**post)
+
+    def close(self):
+        self.bar.close()
+
+
+def _progress(total, enabled):
+    return _Progress(total) if enabled else None

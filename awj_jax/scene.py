@@ -121,18 +121,25 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         contact_exponent=float(n.contact_exponent),
         contact_reach=float(n.contact_reach),
         n_nodes=int(n_nodes),
+        node_acceleration=bool(n.node_acceleration),
     )
 
 
-def build(scene: Scene) -> Built:
-    """Model, materials and initial particles of ``scene``."""
-    dtype = dtype_of(scene)
+def material_names(scene: Scene) -> list[str]:
+    """The scene's material names in the order of ``Particles.mat`` (first use by a block)."""
     names = []
     for b in scene.blocks:
         if b.material not in names:
             names.append(b.material)
     if not names:  # grains only: their material is the table's one entry
         names.append(scene.grains[0].material)
+    return names
+
+
+def build(scene: Scene) -> Built:
+    """Model, materials and initial particles of ``scene``."""
+    dtype = dtype_of(scene)
+    names = material_names(scene)
     mats = resolve(names, scene.materials)
     table = MaterialTable.build(mats, dtype)
     dx = scene.discretisation.dx

@@ -16,12 +16,12 @@ from awj_jax import __version__
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.io import RunWriter
 from awj_jax.rollout import Runner, RunResult
-from awj_jax.scene import Built, build
+from awj_jax.scene import Built, build, material_names
 
 UNITS = {"x": "m", "v": "m/s", "rho": "kg/m^3", "e": "J/kg", "p": "Pa", "c": "m/s",
          "mass": "kg/m", "time": "s", "dt": "s", "kinetic": "J/m", "internal": "J/m",
          "px": "kg/s", "py": "kg/s", "p_max": "Pa", "stress": "Pa", "von_mises": "Pa", "eps_p": "1",
-         "eps_dot_p": "1/s", "T": "K", "damage": "1", "eps_p_max": "1"}
+         "eps_dot_p": "1/s", "T": "K", "damage": "1", "eps_p_max": "1", "mass_eroded": "kg/m", "mass_outflow": "kg/m"}
 
 
 @dataclasses.dataclass
@@ -59,6 +59,8 @@ def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
         "scene_name": scene.name,
         "precision": scene.discretisation.precision,
         "particles": int(prepared.built.particles.n),
+        "dx": float(scene.discretisation.dx),
+        "materials": ",".join(material_names(scene)),
         "overrides": "\n".join(overrides),
         "resolved_toml": resolved_toml(scene),
     }
