@@ -1,0 +1,182 @@
+"""Kerf metrics over the snapshots of a run, stored in its HDF5 file and as CSV.
+
+The *target* is every particle of the scene's ``role = "solid"`` blocks: a
+solid material, not a wall, not a clamp, not a grain node. A target
+particle is *intact* while it is active and has not failed (Johnson-Cook
+D < 1). At each snapshot k (time t_k):
+
+* the surface profile y_s(x_c) of the intact target over columns ``dx``
+  wide spanning the target's initial x extent (:mod:`awj_jax.profile`);
+  the part of it below the initial surface is the dent (crater) contour;
+* the kerf metrics of that profile (:func:`awj_jax.kerf.kerf_metrics`):
+  depth, top and bottom width, taper, removed area, wall roughness;
+* the target's mass in three parts that partition it,
+  ``mass_intact`` (active, not failed) + ``mass_eroded`` (failed, still in
+  the box) + ``mass_outflow`` (left the box) = the initial target mass.
+
+Written to the run file as the group ``/kerf`` (``centres`` (C,) [m],
+``time`` (S,) [s], ``profiles`` (S, C) [m], NaN for an empty column; attrs
+``surface0``, ``dx``, ``x_lo``, ``x_hi``) and the table ``/tables/kerf``,
+and as ``<run>_kerf.csv`` (one row per snapshot) and ``<run>_profiles.csv``
+(x then one column per snapshot).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from awj_jax.config import parse_scene
+from awj_jax.io import read_run
+from awj_jax.kerf import Kerf, kerf_metrics
+from awj_jax.materials import resolve
+from awj_jax.profile import surface_profile
+from awj_jax.scene import material_names
+
+KERF_COLUMNS = ("time", "step", "depth", "top_width", "bottom_width", "taper_deg", "removed_area",
+                "wall_roughness", "x_deepest", "mass_intact", "mass_eroded", "mass_outflow")
+UNITS = {"time": "s", "step": "1", "depth": "m", "top_width": "m", "bottom_width": "m", "taper_deg": "deg",
+         "removed_area": "m^2", "wall_roughness": "m", "x_deepest": "m", "mass_intact": "kg/m",
+         "mass_eroded": "kg/m", "mass_outflow": "kg/m"}
+
+
+class NoTargetError(ValueError):
+    """The run has no target (no solid block) to cut."""
+
+
+@dataclasses.dataclass(frozen=True)
+class KerfHistory:
+    """Kerf of every snapshot: centres (C,) [m], profiles (S, C) [m], table: KERF_COLUMNS -> (S,)."""
+
+    centres: np.ndarray
+    profiles: np.ndarray
+    table: dict[str, np.ndarray]
+    surface0: float
+    dx: float
+    x_range: tuple[float, float]
+
+
+def solid_materials(scene_toml: str) -> np.ndarray:
+    """(M,) bool: which of the scene's materials (``Particles.mat`` order) have strength."""
+    scene = parse_scene(scene_toml)
+    mats = resolve(material_names(scene), scene.materials)
+    return np.array([m.is_solid for m in mats], bool)
+
+
+def target_mask(snap: dict, solid: np.ndarray) -> np.ndarray:
+    """(N,) bool: target particles of a snapshot (solid material, not wall, clamp or grain node)."""
+    target = solid[snap["mat"]] & ~snap["wall"] & (snap["body"] < 0)
+    if "clamped" in snap:
+        target &= ~snap["clamped"]
+    return target
+
+
+def intact_mask(snap: dict, target: np.ndarray) -> np.ndarray:
+    """(N,) bool: target particles that are active and have not failed."""
+    failed = snap.get("failed", np.zeros_like(target))
+    return target & snap["active"] & ~failed
+
+
+def target_masses(snap: dict, target: np.ndarray) -> tuple[float, float, float]:
+    """(intact, eroded, outflow) target mass [kg/m]: not failed and in the box / failed in the box / out."""
+    m = np.asarray(snap["mass"], np.float64)
+    failed = snap.get("failed", np.zeros_like(target))
+    active = snap["active"]
+    intact = float(m[target & active & ~failed].sum())
+    eroded = float(m[target & active & failed].sum())
+    outflow = float(m[target & ~active].sum())
+    return intact, eroded, outflow
+
+
+def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHistory:
+    """Kerf metrics of every snapshot of the run file ``path``.
+
+    tol   how far below the initial surface a column counts as cut [m] (default dx/2)
+    band  bottom band of the bottom width, as a fraction of the depth (kerf.kerf_metrics)
+    """
+    run = read_run(path)
+    toml = run.meta.get("resolved_toml") or run.scene_toml
+    scene = parse_scene(toml)
+    solid = solid_materials(toml)
+    dx = float(scene.discretisation.dx)
+    if not len(run.steps):
+        raise ValueError(f"{path}: the run has no snapshots (set time.snapshots > 0)")
+    first = run.snapshot(0)
+    target = target_mask(first, solid)
+    if not target.any():
+        raise NoTargetError(f"{path}: the scene has no target (no block with role = 'solid')")
+    xt = first["x"][target]
+    x_lo, x_hi = float(xt[:, 0].min() - 0.5 * dx), float(xt[:, 0].max() + 0.5 * dx)
+    surface0 = float(xt[:, 1].max() + 0.5 * dx)
+    edges = x_lo + dx * np.arange(int(round((x_hi - x_lo) / dx)) + 1)
+    tol = 0.5 * dx if tol is None else float(tol)
+    rows = {k: [] for k in KERF_COLUMNS}
+    profiles = []
+    centres = None
+    for i, (step, time) in enumerate(zip(run.steps, run.times)):
+        snap = first if i == 0 else run.snapshot(i)
+        tgt = target_mask(snap, solid)
+        centres, top = surface_profile(snap["x"], intact_mask(snap, tgt), edges, dx)
+        k: Kerf = kerf_metrics(centres, top, surface0, tol, band)
+        intact, eroded, outflow = target_masses(snap, tgt)
+        profiles.append(top)
+        for key, value in dataclasses.asdict(k).items():
+            rows[key].append(value)
+        rows["time"].append(float(time))
+        rows["step"].append(int(step))
+        rows["mass_intact"].append(intact)
+        rows["mass_eroded"].append(eroded)
+        rows["mass_outflow"].append(outflow)
+    table = {k: np.asarray(v, np.int64 if k == "step" else np.float64) for k, v in rows.items()}
+    return KerfHistory(centres=np.asarray(centres), profiles=np.asarray(profiles), table=table,
+                       surface0=surface0, dx=dx, x_range=(x_lo, x_hi))
+
+
+def write_hdf5(path, hist: KerfHistory) -> None:
+    """Store ``hist`` in the run file (replacing an earlier analysis): /kerf and /tables/kerf."""
+    with h5py.File(path, "a") as f:
+        for name in ("kerf", "tables/kerf"):
+            if name in f:
+                del f[name]
+        g = f.create_group("kerf")
+        g.attrs.update({"surface0": hist.surface0, "dx": hist.dx, "x_lo": hist.x_range[0],
+                        "x_hi": hist.x_range[1]})
+        for name, data in (("centres", hist.centres), ("time", hist.table["time"]), ("profiles", hist.profiles)):
+            g.create_dataset(name, data=data).attrs["units"] = "s" if name == "time" else "m"
+        t = f.require_group("tables").create_group("kerf")
+        for key in KERF_COLUMNS:
+            t.create_dataset(key, data=hist.table[key]).attrs["units"] = UNITS[key]
+
+
+def write_csv(stem, hist: KerfHistory) -> tuple[Path, Path]:
+    """Write ``<stem>_kerf.csv`` (metrics per snapshot) and ``<stem>_profiles.csv``; returns both paths."""
+    stem = Path(stem)
+    metrics = stem.with_name(stem.name + "_kerf.csv")
+    with metrics.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([f"{k} [{UNITS[k]}]" for k in KERF_COLUMNS])
+        for i in range(len(hist.table["time"])):
+            w.writerow([int(hist.table[k][i]) if k == "step" else repr(float(hist.table[k][i]))
+                        for k in KERF_COLUMNS])
+    profiles = stem.with_name(stem.name + "_profiles.csv")
+    with profiles.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["x [m]"] + [f"y_s at t = {t:.6g} s [m]" for t in hist.table["time"]])
+        for c in range(len(hist.centres)):
+            w.writerow([repr(float(hist.centres[c]))] + [repr(float(v)) for v in hist.profiles[:, c]])
+    return metrics, profiles
+
+
+def analyse_run(path, tol: float | None = None, band: float = 0.1) -> tuple[KerfHistory, list[Path]]:
+    """Kerf history of the run file ``path``, written into it and beside it as CSV.
+
+    Returns (history, [kerf CSV, profiles CSV]).
+    """
+    path = Path(path)
+    hist = kerf_history(path, tol, band)
+    write_hdf5(path, hist)
+    return hist, list(write_csv(path.with_suffix(""), hist))

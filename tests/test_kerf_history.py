@@ -1,0 +1,135 @@
+"""Kerf history of a run file (awj_jax/kerf_history.py): target selection, the mass partition,
+HDF5 and CSV output, on run files written with known contents."""
+
+import csv
+
+import h5py
+import numpy as np
+import pytest
+
+from awj_jax.io import RunWriter, read_run
+from awj_jax.kerf_history import KERF_COLUMNS, NoTargetError, analyse_run, target_mask, target_masses
+
+DX = 1e-5
+SCENE = f"""
+name = "synthetic"
+[domain]
+lower = [-3e-4, -2e-4]
+upper = [3e-4, 2e-4]
+[discretisation]
+dx = {DX}
+[time]
+t_end = 1e-6
+[[blocks]]
+name = "target"
+material = "ti6al4v"
+role = "solid"
+lower = [-2e-4, -1e-4]
+upper = [2e-4, 0.0]
+[[blocks]]
+name = "base"
+material = "ti6al4v"
+role = "clamp"
+lower = [-3e-4, -2e-4]
+upper = [3e-4, -1e-4]
+[[blocks]]
+name = "jet"
+material = "water"
+lower = [-5e-5, 5e-5]
+upper = [5e-5, 1e-4]
+"""
+
+
+def lattice(lo, hi):
+    nx, ny = (int(round((b - a) / DX)) for a, b in zip(lo, hi))
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    return np.stack([lo[0] + (i.ravel() + 0.5) * DX, lo[1] + (j.ravel() + 0.5) * DX], axis=1)
+
+
+def snapshot(notch_depth, notch_half, eroded=0, out=0):
+    """Target with a rectangular notch (|x| < notch_half, depth notch_depth), a clamp, water and a
+    grain node; the notch's particles are failed (first ``eroded`` of them kept in the box, the rest
+    moved out of the box and inactive) and ``out`` of them flagged inactive."""
+    target = lattice((-2e-4, -1e-4), (2e-4, 0.0))
+    base = lattice((-3e-4, -2e-4), (3e-4, -1e-4))
+    water = lattice((-5e-5, 5e-5), (5e-5, 1e-4))
+    x = np.concatenate([target, base, water, [[0.0, 1.5e-4]]])
+    n_t, n_b, n_w = len(target), len(base), len(water)
+    mat = np.concatenate([np.zeros(n_t + n_b, int), np.ones(n_w + 1, int)])
+    clamped = np.zeros(len(x), bool)
+    clamped[n_t:n_t + n_b] = True
+    body = np.full(len(x), -1)
+    body[-1] = 0
+    failed = np.zeros(len(x), bool)
+    active = np.ones(len(x), bool)
+    notch = np.nonzero((np.abs(x[:, 0]) < notch_half) & (x[:, 1] > -notch_depth) & (np.arange(len(x)) < n_t))[0]
+    failed[notch[:eroded]] = True
+    active[notch[eroded:eroded + out]] = False
+    failed[notch[eroded + out:]] = True  # the rest failed too (eroded)
+    mass = np.full(len(x), 4430.0 * DX * DX)
+    mass[mat == 1] = 1000.0 * DX * DX
+    return {"x": x, "mat": mat, "wall": np.zeros(len(x), bool), "body": body, "clamped": clamped,
+            "failed": failed, "active": active, "mass": mass, "pid": np.arange(len(x))}
+
+
+def write_run(path, snaps, toml=SCENE):
+    with RunWriter(path, toml, meta={"materials": "ti6al4v,water"}) as w:
+        for k, s in enumerate(snaps):
+            w.write_snapshot(100 * k, 1e-7 * k, s)
+
+
+def test_target_excludes_clamps_water_and_grain_nodes():
+    s = snapshot(0.0, 0.0)
+    t = target_mask(s, np.array([True, False]))
+    assert t.sum() == 40 * 10
+    assert not t[s["clamped"]].any() and not t[s["mat"] == 1].any() and not t[s["body"] >= 0].any()
+
+
+def test_mass_partition_is_exact():
+    s = snapshot(5e-5, 5e-5, eroded=20, out=30)
+    t = target_mask(s, np.array([True, False]))
+    intact, eroded, outflow = target_masses(s, t)
+    m = 4430.0 * DX * DX
+    assert outflow == pytest.approx(30 * m, rel=1e-12)
+    assert eroded == pytest.approx((10 * 5 - 30) * m, rel=1e-12)  # the notch holds 10 x 5 particles
+    assert intact + eroded + outflow == pytest.approx(t.sum() * m, rel=1e-12)
+
+
+def test_history_of_a_growing_notch(tmp_path):
+    path = tmp_path / "run.h5"
+    depths = [0.0, 2e-5, 5e-5]
+    write_run(path, [snapshot(d, 5e-5, eroded=5) for d in depths])
+    hist, csvs = analyse_run(path)
+    print(hist.table)
+    assert hist.surface0 == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(hist.table["depth"], depths, atol=1e-12)
+    np.testing.assert_allclose(hist.table["top_width"], [0.0, 1e-4, 1e-4], atol=1e-12)
+    np.testing.assert_allclose(hist.table["removed_area"], [0.0, 2e-9, 5e-9], rtol=1e-9)
+    total = hist.table["mass_intact"] + hist.table["mass_eroded"] + hist.table["mass_outflow"]
+    np.testing.assert_allclose(total, total[0], rtol=1e-12)
+    # stored in the file ...
+    run = read_run(path)
+    np.testing.assert_array_equal(run.tables["kerf"]["depth"], hist.table["depth"])
+    with h5py.File(path) as f:
+        assert f["kerf/profiles"].shape == (3, 40)
+        assert f["kerf"].attrs["surface0"] == pytest.approx(0.0, abs=1e-12)
+    # ... and as CSV, one row per snapshot / per column
+    rows = list(csv.reader(open(csvs[0])))
+    assert [h.split(" ")[0] for h in rows[0]] == list(KERF_COLUMNS)
+    assert [float(r[2]) for r in rows[1:]] == pytest.approx(depths, abs=1e-12)
+    prof = list(csv.reader(open(csvs[1])))
+    assert len(prof) == 41 and len(prof[0]) == 4
+    # a second analysis replaces the first
+    analyse_run(path, tol=3e-5)
+    assert read_run(path).tables["kerf"]["depth"][1] == 0.0  # 20 um is within the new tolerance
+
+
+def test_scene_without_target_is_a_clear_error(tmp_path):
+    path = tmp_path / "water.h5"
+    toml = SCENE.replace('material = "ti6al4v"\nrole = "solid"', 'material = "water"\nrole = "wall"', 1)
+    toml = toml.replace('material = "ti6al4v"\nrole = "clamp"', 'material = "water"\nrole = "wall"')
+    s = snapshot(0.0, 0.0)
+    s["mat"] = np.zeros_like(s["mat"])  # one material: water
+    write_run(path, [s], toml)
+    with pytest.raises(NoTargetError, match="no target"):
+        analyse_run(path)
