@@ -1,9 +1,14 @@
 """The ``awj`` command.
 
-    awj run [SCENE] [--set KEY=VALUE ...] [--out RUN.h5]   run a scene (default: water-jet)
+    awj run [SCENE] [--set KEY=VALUE ...] [--out RUN.h5]   run a scene (default: cutting)
     awj scenes [--fields]                                  list built-in scenes / scene keys
     awj validate CASE [--set ...] [--json]                 run one validation case
     awj validate --list | --all [--markdown FILE]          list / run all cases
+    awj plot RUN.h5 [--out DIR] [--color C,..] [--snapshot I]  PNG figures of a run
+    awj kerf RUN.h5 [--tol M]                              (re)compute the kerf history of a run
+
+A run of a jet (a fluid block or grains) on a target (a role = "solid" block) also writes its kerf history (in the HDF5
+file and as <run>_kerf.csv, <run>_profiles.csv) and its figures (<run>_*.png; --no-plots skips them).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ import json
 import sys
 from pathlib import Path
 
-DEFAULT_SCENE = "water-jet"
+DEFAULT_SCENE = "cutting"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -27,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output HDF5 path (default: runs/<scene>.h5)")
     r.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
 
     s = sub.add_parser("scenes", help="list built-in scenes")
     s.add_argument("--fields", action="store_true", help="list every scene key with its range")
@@ -39,6 +45,18 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--all", action="store_true", help="run every case")
     v.add_argument("--markdown", help="write the results table to this file (between the validation "
                    "markers if the file has them, e.g. README.md)")
+
+    k = sub.add_parser("kerf", help="(re)compute the kerf history of a run file (HDF5 + CSV)")
+    k.add_argument("run", help="run HDF5 file")
+    k.add_argument("--tol", type=float, help="how far below the initial surface a column counts as cut [m] "
+                   "(default dx/2)")
+
+    pl = sub.add_parser("plot", help="write PNG figures of a run file")
+    pl.add_argument("run", help="run HDF5 file")
+    pl.add_argument("--out", help="output folder (default: the run file's folder)")
+    pl.add_argument("--color", default="material,damage,pressure,von_mises",
+                    help="comma-separated snapshot colourings (default: all; missing fields are skipped)")
+    pl.add_argument("--snapshot", type=int, default=-1, help="snapshot index (default -1: the last)")
     return p
 
 
@@ -65,7 +83,41 @@ def _cmd_run(args) -> int:
         print(f"  {res.n_failed} particles failed (Johnson-Cook damage D >= 1; they no longer interact), "
               f"the first at t = {first['time']:.4g} s (step {first['step']})")
     print(f"  wrote {out} and {out.with_suffix('.xdmf')}")
+    cutting = bool(scene.grains) or any(b.role == "fluid" for b in scene.blocks)
+    if scene.time.snapshots and cutting:
+        _analyse(out, plots=not args.no_plots)
+    elif scene.time.snapshots and not args.no_plots:
+        _plot_files(out)
     return 0
+
+
+def _analyse(path: Path, plots: bool, tol: float | None = None) -> bool:
+    """Kerf history (+ figures) of a run file; False if its scene has no target."""
+    from awj_jax.kerf_history import NoTargetError, analyse_run
+
+    try:
+        hist, csvs = analyse_run(path, tol=tol)
+    except NoTargetError:
+        if plots:
+            _plot_files(path)
+        return False
+    t = hist.table
+    print(f"  kerf at t = {t['time'][-1]:.4g} s: depth {t['depth'][-1] * 1e6:.1f} um, top width "
+          f"{t['top_width'][-1] * 1e6:.1f} um, taper {t['taper_deg'][-1]:.1f} deg, removed area "
+          f"{t['removed_area'][-1] * 1e12:.0f} um^2; eroded {t['mass_eroded'][-1]:.3g} kg/m, outflow "
+          f"{t['mass_outflow'][-1]:.3g} kg/m")
+    print(f"  wrote {', '.join(str(c) for c in csvs)}")
+    if plots:
+        _plot_files(path)
+    return True
+
+
+def _plot_files(path: Path) -> None:
+    from awj_jax.plots import plot_run
+
+    written = plot_run(path)
+    if written:
+        print(f"  wrote {len(written)} figures: {', '.join(p.name for p in written)}")
 
 
 def _cmd_scenes(args) -> int:
@@ -110,12 +162,47 @@ def _cmd_validate(args) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
+def _cmd_kerf(args) -> int:
+    path = Path(args.run)
+    if not path.is_file():
+        print(f"awj kerf: no such run file: {path}", file=sys.stderr)
+        return 2
+    if not _analyse(path, plots=False, tol=args.tol):
+        print(f"awj kerf: {path}: the scene has no target (no block with role = 'solid')", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from awj_jax.plots import COLORS, plot_run
+
+    path = Path(args.run)
+    if not path.is_file():
+        print(f"awj plot: no such run file: {path}", file=sys.stderr)
+        return 2
+    colors = tuple(c.strip() for c in args.color.split(",") if c.strip())
+    unknown = [c for c in colors if c not in COLORS]
+    if unknown:
+        print(f"awj plot: unknown --color {', '.join(unknown)}; allowed: {', '.join(COLORS)}", file=sys.stderr)
+        return 2
+    try:
+        written = plot_run(path, args.out, colors=colors, snapshot=args.snapshot)
+    except (OSError, KeyError, IndexError, ValueError) as exc:  # not a run file, bad --snapshot
+        print(f"awj plot: {path}: {exc}", file=sys.stderr)
+        return 2
+    for p in written:
+        print(p)
+    return 0
+
+
 def main(argv=None) -> int:
     from awj_jax.schema import ConfigError
 
     args = _parser().parse_args(argv)
     try:
-        return {"run": _cmd_run, "scenes": _cmd_scenes, "validate": _cmd_validate}[args.command](args)
+        cmds = {"run": _cmd_run, "scenes": _cmd_scenes, "validate": _cmd_validate, "plot": _cmd_plot,
+                "kerf": _cmd_kerf}
+        return cmds[args.command](args)
     except ConfigError as exc:
         print(f"awj: configuration error: {exc}", file=sys.stderr)
         return 2

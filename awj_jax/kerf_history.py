@@ -160,14 +160,14 @@ def write_csv(stem, hist: KerfHistory) -> tuple[Path, Path]:
         w = csv.writer(fh)
         w.writerow([f"{k} [{UNITS[k]}]" for k in KERF_COLUMNS])
         for i in range(len(hist.table["time"])):
-            w.writerow([int(hist.table[k][i]) if k == "step" else repr(float(hist.table[k][i]))
+            w.writerow([int(hist.table[k][i]) if k == "step" else f"{float(hist.table[k][i]):.9g}"
                         for k in KERF_COLUMNS])
     profiles = stem.with_name(stem.name + "_profiles.csv")
     with profiles.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["x [m]"] + [f"y_s at t = {t:.6g} s [m]" for t in hist.table["time"]])
         for c in range(len(hist.centres)):
-            w.writerow([repr(float(hist.centres[c]))] + [repr(float(v)) for v in hist.profiles[:, c]])
+            w.writerow([f"{float(hist.centres[c]):.9g}"] + [f"{float(v):.9g}" for v in hist.profiles[:, c]])
     return metrics, profiles
 
 

@@ -39,7 +39,7 @@ from awj_jax.io import RunData, read_run
 COLORS = ("material", "damage", "pressure", "von_mises")
 _FIELD = {"material": "mat", "damage": "damage", "pressure": "p", "von_mises": "von_mises"}
 _SOLID_ONLY = {"damage", "von_mises"}  # fluid particles are drawn pale for these
-_CMAP = {"damage": "inferno", "pressure": "RdBu_r", "von_mises": "viridis"}
+_CMAP = {"damage": "YlOrRd", "pressure": "RdBu_r", "von_mises": "viridis"}
 _SOLID_PALETTE = ("#d95f02", "#7570b3", "#1b9e77", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666")
 _FLUID_COLOUR = "#9ecae1"
 _FLUID_PALE = "#e3eef8"
