@@ -1,0 +1,265 @@
+"""The seed's four-layout study (its Figs. 7-10), reproduced: a report with figures.
+
+Runs the built-in scenes ``paper-single-row``, ``paper-double-row``, ``paper-uniform`` and
+``paper-random`` (``awj run``: HDF5, kerf history, figures) at the seed's 170 m/s, or at another
+jet speed with ``--speed`` (the jet block's and the grains' velocity; ``--t-end`` rescaled so the
+jet travels the same distance unless given). Then compares the kerfs:
+
+* depth and removed area against time (one figure);
+* shapes at equal removed area, not at equal clock (the seed's times are labels, DESIGN.md s5):
+  levels at 1/3, 2/3 and 1 of the smallest final removed area among the four runs; at each level
+  each run's snapshot with the closest removed area gives depth, top width, taper and the dent's
+  flatness, the RMS of the surface profile under the jet (|x| < d_w/2) about its mean (smaller:
+  flatter); the profiles are overlaid in one figure, the particles side by side in another;
+* the seed's qualitative claims, each checked on these numbers and stated as agreeing or not:
+  (1) a single row cuts a V-shaped slit, deeper at the centre than at the sides;
+  (2) the random layout's slit has a larger taper than the uniform one's (seed: "the taper of the
+      formed slit is smaller" for uniform);
+  (3) the uniform layout's initial dent is flatter than the random one's.
+
+    python benchmarks/paper_layouts.py [--speed 170] [--reuse] [--out-dir benchmarks/results/paper_layouts]
+
+Writes ``report.md``, ``summary.json`` and the PNG figures into the output folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+LAYOUTS = ("paper-single-row", "paper-double-row", "paper-uniform", "paper-random")
+LABELS = {"paper-single-row": "single row", "paper-double-row": "double row", "paper-uniform": "uniform",
+          "paper-random": "random"}
+JET_BLOCK = 4  # index of the jet in the paper scenes' [[blocks]]
+SEED_SPEED = 170.0
+LEVELS = (1 / 3, 2 / 3, 1.0)
+
+
+def overrides(speed: float, t_end: float | None) -> list[str]:
+    """--set overrides for a jet speed (none at the seed's 170 m/s unless t_end is given)."""
+    out = []
+    if speed != SEED_SPEED:
+        out.append(f"blocks[{JET_BLOCK}].velocity=[0.0,{-speed!r}]")
+    if t_end is not None:
+        out.append(f"time.t_end={t_end!r}")
+    return out
+
+
+def run_all(out_dir: Path, sets: list[str], reuse: bool) -> dict[str, dict]:
+    """Run the four scenes (or reuse finished runs); returns name -> {path, wall_s}."""
+    from awj_jax.cli import main
+
+    runs = {}
+    for name in LAYOUTS:
+        path = out_dir / f"{name}.h5"
+        t0 = time.perf_counter()
+        if not (reuse and path.is_file()):
+            args = ["run", name, "--out", str(path), "--overwrite", "--quiet"]
+            for s in sets:
+                args += ["--set", s]
+            rc = main(args)
+            if rc != 0:
+                raise RuntimeError(f"awj run {name} failed with exit code {rc}")
+        else:
+            from awj_jax.kerf_history import analyse_run
+
+            analyse_run(path)
+        runs[name] = {"path": path, "wall_s": time.perf_counter() - t0}
+    return runs
+
+
+def flatness(centres, profile, half_width: float) -> float:
+    """RMS [m] of the surface profile about its mean over |x| < half_width (NaN columns left out)."""
+    sel = (np.abs(centres) < half_width) & np.isfinite(profile)
+    return float(np.std(profile[sel])) if sel.any() else math.nan
+
+
+def centre_to_side(centres, profile, surface0: float, half_width: float) -> tuple[float, float]:
+    """(depth at the centre third, mean depth of the outer thirds) under the jet [m]."""
+    d = surface0 - profile
+    a = np.abs(centres)
+    mid = (a < half_width / 3) & np.isfinite(d)
+    side = (a >= half_width / 3) & (a < half_width) & np.isfinite(d)
+    return float(np.mean(d[mid])), float(np.mean(d[side]))
+
+
+def compare(runs: dict[str, dict], jet_half_width: float) -> dict:
+    """Per-run figures at equal removed area, and the checks of the seed's claims."""
+    from awj_jax.io import read_run
+    from awj_jax.plots import read_kerf
+
+    data = {}
+    for name, r in runs.items():
+        run = read_run(r["path"])
+        k = read_kerf(run)
+        data[name] = {"run": run, "kerf": k, "table": run.tables["kerf"]}
+    final = {n: float(d["table"]["removed_area"][-1]) for n, d in data.items()}
+    a_ref = min(final.values())
+    out = {"final_removed_area_m2": final, "levels_m2": [], "by_level": []}
+    if a_ref <= 0.0:
+        out["note"] = "at least one layout removed nothing: no common removed-area level"
+        return out
+    for frac in LEVELS:
+        level = frac * a_ref
+        row = {}
+        for n, d in data.items():
+            t, k = d["table"], d["kerf"]
+            i = int(np.argmin(np.abs(t["removed_area"] - level)))
+            prof = k["profiles"][i]
+            c, s = centre_to_side(k["centres"], prof, k["surface0"], jet_half_width)
+            row[n] = {"snapshot": i, "time_s": float(t["time"][i]), "removed_area_m2": float(t["removed_area"][i]),
+                      "depth_m": float(t["depth"][i]), "top_width_m": float(t["top_width"][i]),
+                      "bottom_width_m": float(t["bottom_width"][i]), "taper_deg": float(t["taper_deg"][i]),
+                      "flatness_m": flatness(k["centres"], prof, jet_half_width), "centre_depth_m": c,
+                      "side_depth_m": s}
+        out["levels_m2"].append(level)
+        out["by_level"].append(row)
+    first, last = out["by_level"][0], out["by_level"][-1]
+    single = last["paper-single-row"]
+    claims = [
+        {"claim": "a single row cuts a V-shaped slit: deeper at the centre than at the sides",
+         "measured": f"single row at the last level: centre depth {single['centre_depth_m'] * 1e6:.1f} um, "
+                     f"sides {single['side_depth_m'] * 1e6:.1f} um",
+         "agrees": bool(single["centre_depth_m"] > 1.5 * max(single["side_depth_m"], 0.0))},
+        {"claim": "the random layout's slit has a larger taper than the uniform one's",
+         "measured": f"taper at the last level: random {last['paper-random']['taper_deg']:.1f} deg, uniform "
+                     f"{last['paper-uniform']['taper_deg']:.1f} deg",
+         "agrees": bool(last["paper-random"]["taper_deg"] > last["paper-uniform"]["taper_deg"])},
+        {"claim": "the uniform layout's initial dent is flatter than the random one's",
+         "measured": f"profile RMS under the jet at the first level: uniform "
+                     f"{first['paper-uniform']['flatness_m'] * 1e6:.2f} um, random "
+                     f"{first['paper-random']['flatness_m'] * 1e6:.2f} um",
+         "agrees": bool(first["paper-uniform"]["flatness_m"] < first["paper-random"]["flatness_m"])},
+    ]
+    out["claims"] = claims
+    return out
+
+
+def figures(runs: dict[str, dict], cmp: dict, out_dir: Path) -> list[Path]:
+    """depth/removed area vs time, profiles at equal removed area, particles side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from awj_jax.io import read_run
+    from awj_jax.plots import plot_layouts, read_kerf
+
+    written = []
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    for name, r in runs.items():
+        t = read_run(r["path"]).tables["kerf"]
+        a1.plot(t["time"] * 1e6, t["depth"] * 1e6, marker="o", ms=3, label=LABELS[name])
+        a2.plot(t["time"] * 1e6, t["removed_area"] * 1e12, marker="o", ms=3, label=LABELS[name])
+    a1.set(xlabel="t [µs]", ylabel="kerf depth [µm]", title="depth")
+    a2.set(xlabel="t [µs]", ylabel="removed area [µm²]", title="removed area")
+    a1.legend()
+    p = out_dir / "depth_and_area.png"
+    fig.savefig(p, dpi=150)
+    plt.close(fig)
+    written.append(p)
+    if cmp.get("levels_m2"):
+        n = len(cmp["levels_m2"])
+        fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), layout="constrained", squeeze=False)
+        for ax, level, row in zip(axes[0], cmp["levels_m2"], cmp["by_level"]):
+            for name, r in runs.items():
+                k = read_kerf(read_run(r["path"]))
+                i = row[name]["snapshot"]
+                ax.plot(k["centres"] * 1e6, (k["profiles"][i] - k["surface0"]) * 1e6, label=LABELS[name])
+            ax.set(xlabel="x [µm]", ylabel="surface - initial [µm]", title=f"removed area ≈ {level * 1e12:.0f} µm²",
+                   xlim=(-300, 300))
+        axes[0][0].legend(fontsize="small")
+        p = out_dir / "profiles_at_equal_area.png"
+        fig.savefig(p, dpi=150)
+        plt.close(fig)
+        written.append(p)
+        fig = plot_layouts([r["path"] for r in runs.values()], [LABELS[n] for n in runs],
+                           at_removed_area=cmp["levels_m2"], color="damage")
+        p = out_dir / "layouts_side_by_side.png"
+        fig.savefig(p, dpi=150)
+        plt.close(fig)
+        written.append(p)
+    return written
+
+
+def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict) -> Path:
+    lines = [f"# The seed's four layouts at {speed:g} m/s", "",
+             "Generated by `python benchmarks/paper_layouts.py" + (f" --speed {speed:g}" if speed != SEED_SPEED else "")
+             + "` from the runs in this folder (scene overrides: " + (", ".join(sets) or "none") + ").",
+             f"Machine: {machine.get('cpu', '?')}, {machine.get('cores', '?')} cores; float32.", "",
+             "| layout | wall time [s] | final depth [µm] | final top width [µm] | final taper [deg] | "
+             "final removed area [µm²] | eroded mass [kg/m] |", "|---|---|---|---|---|---|---|"]
+    from awj_jax.io import read_run
+
+    for name, r in runs.items():
+        t = read_run(r["path"]).tables["kerf"]
+        lines.append(f"| {LABELS[name]} | {r['wall_s']:.0f} | {t['depth'][-1] * 1e6:.1f} | "
+                     f"{t['top_width'][-1] * 1e6:.0f} | {t['taper_deg'][-1]:.1f} | "
+                     f"{t['removed_area'][-1] * 1e12:.0f} | "
+                     f"{t['mass_eroded'][-1]:.3g} |")
+    lines += ["", "## At equal removed area", ""]
+    if not cmp.get("levels_m2"):
+        lines.append(cmp.get("note", ""))
+    for level, row in zip(cmp.get("levels_m2", []), cmp.get("by_level", [])):
+        lines += [f"Removed area ≈ {level * 1e12:.0f} µm²:", "",
+                  "| layout | t [µs] | area [µm²] | depth [µm] | top width [µm] | taper [deg] | dent RMS [µm] |"
+                  " centre / side depth [µm] |", "|---|---|---|---|---|---|---|---|"]
+        for name, v in row.items():
+            lines.append(f"| {LABELS[name]} | {v['time_s'] * 1e6:.2f} | {v['removed_area_m2'] * 1e12:.0f} | "
+                         f"{v['depth_m'] * 1e6:.1f} | {v['top_width_m'] * 1e6:.0f} | {v['taper_deg']:.1f} | "
+                         f"{v['flatness_m'] * 1e6:.2f} | {v['centre_depth_m'] * 1e6:.1f} / "
+                         f"{v['side_depth_m'] * 1e6:.1f} |")
+        lines.append("")
+    if cmp.get("claims"):
+        lines += ["## The seed's qualitative claims", ""]
+        for c in cmp["claims"]:
+            lines.append(f"- {c['claim']}: **{'agrees' if c['agrees'] else 'does not agree'}** ({c['measured']}).")
+        lines.append("")
+    lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
+    p = out_dir / "report.md"
+    p.write_text("\n".join(lines))
+    return p
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speed", type=float, default=SEED_SPEED, help="jet speed [m/s]")
+    ap.add_argument("--t-end", type=float, help="end time [s] (default: the scene's x 170 / speed)")
+    ap.add_argument("--reuse", action="store_true", help="reuse finished runs in the output folder")
+    ap.add_argument("--out-dir", type=Path)
+    args = ap.parse_args(argv)
+    if not args.speed > 0:
+        ap.error(f"--speed must be > 0 m/s, got {args.speed}")
+    from awj_jax.config import load_scene
+
+    scene = load_scene(LAYOUTS[0])[0]
+    t_end = args.t_end
+    if t_end is None and args.speed != SEED_SPEED:
+        t_end = scene.time.t_end * SEED_SPEED / args.speed
+    sets = overrides(args.speed, t_end)
+    folder = "paper_layouts" if args.speed == SEED_SPEED else f"paper_layouts_{args.speed:g}"
+    out_dir = args.out_dir or RESULTS / folder
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jet = scene.blocks[JET_BLOCK]
+    runs = run_all(out_dir, sets, args.reuse)
+    cmp = compare(runs, 0.5 * (jet.upper[0] - jet.lower[0]))
+    figs = figures(runs, cmp, out_dir)
+    from machine import basic_info
+
+    machine = basic_info()
+    rep = report(runs, cmp, figs, args.speed, sets, out_dir, machine)
+    summary = {"speed_m_s": args.speed, "overrides": sets, "machine": machine,
+               "runs": {n: {"file": r["path"].name, "wall_s": r["wall_s"]} for n, r in runs.items()}, **cmp}
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(rep.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
