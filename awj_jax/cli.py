@@ -167,7 +167,12 @@ def _cmd_kerf(args) -> int:
     if not path.is_file():
         print(f"awj kerf: no such run file: {path}", file=sys.stderr)
         return 2
-    if not _analyse(path, plots=False, tol=args.tol):
+    try:
+        found = _analyse(path, plots=False, tol=args.tol)
+    except ValueError as exc:
+        print(f"awj kerf: {exc}", file=sys.stderr)
+        return 2
+    if not found:
         print(f"awj kerf: {path}: the scene has no target (no block with role = 'solid')", file=sys.stderr)
         return 2
     return 0

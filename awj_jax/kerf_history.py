@@ -98,6 +98,10 @@ def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHisto
     tol   how far below the initial surface a column counts as cut [m] (default dx/2)
     band  bottom band of the bottom width, as a fraction of the depth (kerf.kerf_metrics)
     """
+    if tol is not None and not tol >= 0.0:
+        raise ValueError(f"kerf tol = {tol} m is out of range: must be >= 0 (default dx/2)")
+    if not 0.0 <= band < 1.0:
+        raise ValueError(f"kerf band = {band} is out of range: must be in [0, 1) (a fraction of the depth)")
     run = read_run(path)
     toml = run.meta.get("resolved_toml") or run.scene_toml
     scene = parse_scene(toml)

@@ -133,3 +133,12 @@ def test_scene_without_target_is_a_clear_error(tmp_path):
     write_run(path, [s], toml)
     with pytest.raises(NoTargetError, match="no target"):
         analyse_run(path)
+
+
+def test_bad_tolerances_name_the_field(tmp_path):
+    path = tmp_path / "run.h5"
+    write_run(path, [snapshot(0.0, 0.0)])
+    with pytest.raises(ValueError, match="tol = -1e-06 m is out of range"):
+        analyse_run(path, tol=-1e-6)
+    with pytest.raises(ValueError, match="band = 1.5 is out of range"):
+        analyse_run(path, band=1.5)
