@@ -25,14 +25,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 from machine import machine_info
-from timing import warm_then_time
+from timing import child_point, warm_then_time
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SCENE = "cutting"
@@ -110,10 +108,7 @@ def default_run_point() -> dict:
 
 
 def _child(args: list[str]) -> dict:
-    out = subprocess.run([sys.executable, __file__, "--point", *args], capture_output=True, text=True, check=False)
-    if out.returncode != 0:
-        raise RuntimeError(out.stderr[-3000:])
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return child_point(__file__, ["--point", *args])
 
 
 def main(argv=None) -> int:

@@ -27,12 +27,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 from machine import machine_info
-from timing import warm_then_time
+from timing import child_point, warm_then_time
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -106,10 +104,7 @@ def point(target: int, grains: bool, precision: str, steps: int, n_grains: int) 
 
 
 def _child(args: list[str]) -> dict:
-    out = subprocess.run([sys.executable, __file__, "--point", *args], capture_output=True, text=True, check=False)
-    if out.returncode != 0:
-        raise RuntimeError(out.stderr[-3000:])
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return child_point(__file__, ["--point", *args])
 
 
 def main(argv=None) -> int:

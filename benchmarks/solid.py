@@ -47,13 +47,12 @@ import dataclasses
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 from machine import machine_info
-from timing import warm_then_time
+from timing import child_point, warm_then_time
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -257,12 +256,7 @@ def _pct(e) -> str:
 
 
 def _child(extra: list[str]) -> dict:
-    """Run this script with ``extra`` in a fresh process; its last stdout line is the JSON result."""
-    out = subprocess.run([sys.executable, __file__, *extra], capture_output=True, text=True)
-    if out.returncode != 0:
-        raise RuntimeError(f"benchmark point {' '.join(extra)} failed (exit {out.returncode}):\n"
-                           f"{out.stderr[-4000:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return child_point(__file__, extra)
 
 
 def markdown(report: dict) -> str:

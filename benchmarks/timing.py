@@ -1,8 +1,19 @@
-"""Steady-state timing of a prepared scene, shared by the benchmarks."""
+"""Steady-state timing of a prepared scene, and a measurement in a fresh process, shared by the benchmarks."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import time
+
+
+def child_point(script: str, args: list[str]) -> dict:
+    """Run ``script`` with ``args`` in a fresh Python process; its last stdout line is the JSON result."""
+    out = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"benchmark point {' '.join(args)} failed (exit {out.returncode}):\n{out.stderr[-4000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def warm_then_time(runner, state, nbrs, steps: int, chunk: int):
