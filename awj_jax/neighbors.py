@@ -167,18 +167,19 @@ class NeighborSearch:
         nbrs = dataclasses.replace(nbrs, reference_position=far, **changes)
         return nbrs.update(xg)
 
-    def allocate_batch(self, xs, extra_capacity: int = 0):
+    def allocate_batch(self, xs, extra_capacity: int = 0, actives=None):
         """Lists for a batch of position arrays xs (B, N, 2), stacked on axis 0.
 
         Every member gets the largest capacity any member needs, and all share
         one set of static fields (jax-md closures), so the stack is a valid
-        pytree for ``jax.vmap``.
+        pytree for ``jax.vmap``. ``actives`` (B, N) bool parks inactive particles.
         """
-        lists = [self.allocate(x, extra_capacity) for x in xs]
+        actives = [None] * len(xs) if actives is None else actives
+        lists = [self.allocate(x, extra_capacity, a) for x, a in zip(xs, actives)]
         widest = max(lists, key=lambda nb: (nb.idx.shape[1], nb.cell_list_capacity or 0))
         k = widest.idx.shape[1]
         c = max(nb.cell_list_capacity or 0 for nb in lists)
-        members = [self.rebuild(x, widest, max_occupancy=k, cell_capacity=c) for x in xs]
+        members = [self.rebuild(x, widest, max_occupancy=k, cell_capacity=c, active=a) for x, a in zip(xs, actives)]
         return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *members)
 
     def cell_order(self, x) -> jax.Array:

@@ -101,7 +101,9 @@ def rates(model, materials, parts, idx, accel=None):
     if model.rigid:
         fluid = parts.moving & interacting & ~materials.is_solid(parts.mat)
         # the rigid nodes' indices (their count is static; particle sorting moves them around)
-        nodes = jnp.nonzero(parts.rigid, size=model.n_nodes)[0]
+        # (a batch of layouts shares the largest count: a member with fewer nodes fills the rest with its
+        # last particle, an inactive padding particle, whose rows carry nothing)
+        nodes = jnp.nonzero(parts.rigid, size=model.n_nodes, fill_value=parts.n - 1)[0]
     if model.walls:
         sums = map_rows(model.row_block,
                         lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r), fluid, accel), idx)

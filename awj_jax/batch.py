@@ -1,0 +1,273 @@
+"""Many random grain layouts of one scene as one batch: a leading seed axis.
+
+Member b of a batch is the scene with every random ``[[grains]]`` layout drawn from seed
+``seeds[b]`` (:func:`scene_for_seed`; ``awj run SCENE --seed K`` runs member K alone). The
+members are built on the host (their particle counts differ by the water each layout
+displaces), padded to one count N with inactive, massless particles, and stacked on axis 0:
+every leaf of the batched :class:`~awj_jax.state.SimState` has shape (B, ...). One compiled
+chunk, ``jax.vmap`` of :func:`awj_jax.rollout.advance`, steps all members; each keeps its own
+time step and stops at t_end.
+
+Neighbour lists: every member gets the capacity the widest one needs
+(:meth:`NeighborSearch.allocate_batch`). When any member's list overflows, the whole batch
+is reallocated with more room and the chunk rerun from its start state, so no member is ever
+computed with a truncated list; :attr:`BatchResult.overflows` says which members overflowed.
+
+Devices: with several devices (GPUs, a TPU slice, or forced CPU devices) the batch axis is
+sharded over a ``Mesh`` with one axis named ``seeds`` (``NamedSharding(mesh, P("seeds"))``);
+the batch is padded to a multiple of the device count with copies of its last member, which
+are dropped from the results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time as _time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from awj_jax.config import Scene
+from awj_jax.pytree import replace
+from awj_jax.rollout import advance, nonfinite_report
+from awj_jax.scene import Built, build
+from awj_jax.schema import ConfigError
+
+
+class BatchError(RuntimeError):
+    """A batch run stopped: a member's state became non-finite."""
+
+
+def scene_for_seed(scene: Scene, seed: int) -> Scene:
+    """``scene`` with every random ``[[grains]]`` layout drawn from ``seed`` (group i from seed + i)."""
+    if not any(g.layout == "random" for g in scene.grains):
+        raise ConfigError(f"scene {scene.name!r} has no [[grains]] group with layout = 'random': a seed changes "
+                          "nothing")
+    if seed < 0:
+        raise ConfigError(f"seed = {seed} is out of range: must be >= 0")
+    grains = tuple(dataclasses.replace(g, seed=int(seed) + i) if g.layout == "random" else g
+                   for i, g in enumerate(scene.grains))
+    return dataclasses.replace(scene, grains=grains)
+
+
+def pad_particles(parts, n: int):
+    """``parts`` with n - N inactive, massless padding particles appended (copies of particle 0, never
+    interacting: inactive particles are parked apart in the neighbour search)."""
+    extra = n - parts.n
+    if extra < 0:
+        raise ValueError(f"cannot pad {parts.n} particles to {n}")
+    if extra == 0:
+        return parts
+
+    def pad(a):
+        return jnp.concatenate([a, jnp.repeat(a[:1], extra, axis=0)])
+
+    out = jax.tree_util.tree_map(pad, parts)
+    fill = jnp.arange(parts.n, n)
+    return replace(out, active=out.active.at[fill].set(False), mass=out.mass.at[fill].set(0.0),
+                   pid=out.pid.at[fill].set(fill.astype(out.pid.dtype)),
+                   body=out.body.at[fill].set(-1), wall=out.wall.at[fill].set(False))
+
+
+def stack(trees):
+    """Stack pytrees of equal structure on a new leading axis."""
+    return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *trees)
+
+
+def member(tree, b: int):
+    """Member b of a batched pytree."""
+    return jax.tree_util.tree_map(lambda a: a[b], tree)
+
+
+def seeds_mesh(devices=None):
+    """A 1-D ``Mesh`` named ``seeds`` over ``devices`` (default: every local device)."""
+    from jax.sharding import Mesh
+
+    devices = jax.local_devices() if devices is None else devices
+    return Mesh(np.asarray(devices), ("seeds",))
+
+
+def shard_over_seeds(tree, mesh):
+    """Place a batched pytree with its leading axis split over the mesh's ``seeds`` axis."""
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
+
+    sharding = NamedSharding(mesh, P("seeds"))
+    return jax.tree_util.tree_map(lambda a: jax.device_put(a, sharding), tree)
+
+
+@dataclasses.dataclass
+class Batch:
+    """B members of one scene, padded to N particles. built: the members' Built (unpadded)."""
+
+    scene: Scene
+    seeds: tuple[int, ...]
+    built: list[Built]
+    n: int
+    model: object
+    materials: object
+    particles: object  # batched Particles (B, N, ...)
+    bodies: object  # batched RigidBodies or None
+
+    @property
+    def size(self) -> int:
+        return len(self.seeds)
+
+    @property
+    def origin(self):
+        return self.built[0].origin
+
+
+def build_batch(scene: Scene, seeds) -> Batch:
+    """Build one member per seed (host), pad them to the largest particle count and stack them."""
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("a batch needs at least one seed")
+    built = [build(scene_for_seed(scene, s)) for s in seeds]
+    nodes = [b.model.n_nodes for b in built]  # the node count of a grain depends on its angle
+    n = max(b.particles.n for b in built)
+    if len(set(nodes)) > 1:
+        n += 1  # every member then ends with a padding particle: the node passes' filler row
+    model = dataclasses.replace(built[0].model, parking=n, n_nodes=max(nodes))
+    parts = stack([pad_particles(b.particles, n) for b in built])
+    bodies = stack([b.bodies for b in built]) if built[0].bodies is not None else None
+    return Batch(scene=scene, seeds=seeds, built=built, n=n, model=model, materials=built[0].materials,
+                 particles=parts, bodies=bodies)
+
+
+@functools.cache
+def _batched_advance(model, n_steps: int):
+    def one(materials, s, nb, t_end):
+        return advance(model, materials, s, nb, n_steps, t_end)
+
+    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, None)))
+
+
+@functools.cache
+def _batched_init(model):
+    from awj_jax import integrate
+
+    return jax.jit(jax.vmap(lambda mats, p, nb, b: integrate.init_state(model, mats, p, nb, b),
+                            in_axes=(None, 0, 0, 0)))
+
+
+@dataclasses.dataclass
+class BatchResult:
+    """states: the batched final SimState (B, ...) (padding members dropped); diagnostics: name -> (B, steps);
+    overflows: per chunk that overflowed, {"chunk", "step", "members"}; samples: what ``on_sample`` returned."""
+
+    states: object
+    diagnostics: dict
+    steps: int
+    wall_s: float
+    particles: int
+    overflows: list
+    samples: list
+
+    @property
+    def particle_steps_per_s(self) -> float:
+        """Summed over the members: B x N x steps / wall time."""
+        b = int(self.states.time.shape[0])
+        return b * self.particles * self.steps / max(self.wall_s, 1e-12)
+
+
+class BatchRunner:
+    """Steps a :class:`Batch` with one compiled, vmapped chunk, sharded over ``mesh`` if given."""
+
+    def __init__(self, batch: Batch, chunk_steps: int | None = None, mesh=None, extra_capacity: int = 0,
+                 pad_to: int = 0):
+        self.batch = batch
+        self.chunk_steps = int(chunk_steps or batch.scene.time.chunk_steps)
+        self.mesh = mesh
+        self.extra_capacity = int(extra_capacity)
+        self.reallocations = 0
+        n_dev = 1 if mesh is None else mesh.devices.size
+        # members incl. copies of the last one: a multiple of the device count, at least pad_to (a short
+        # last batch of a Monte Carlo run then reuses the compiled step)
+        self.padded = -(-max(batch.size, pad_to) // n_dev) * n_dev
+
+    def _pad_batch(self, tree):
+        extra = self.padded - self.batch.size
+        if extra == 0:
+            return tree
+        return jax.tree_util.tree_map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], extra, axis=0)]), tree)
+
+    def _place(self, tree):
+        return tree if self.mesh is None else shard_over_seeds(tree, self.mesh)
+
+    def allocate(self, parts):
+        """Neighbour lists (B, ...) for batched particles, each with the capacity the widest member needs."""
+        search = self.batch.model.search
+        xs = [parts.x[b] for b in range(parts.x.shape[0])]
+        actives = [parts.active[b] for b in range(parts.x.shape[0])]
+        return self._place(search.allocate_batch(xs, self.extra_capacity, actives=actives))
+
+    def initial_state(self, nbrs=None):
+        """(batched SimState, batched neighbour lists) at t = 0 (``nbrs``: lists to start from instead)."""
+        parts = self._place(self._pad_batch(self.batch.particles))
+        bodies = None if self.batch.bodies is None else self._place(self._pad_batch(self.batch.bodies))
+        nbrs = self.allocate(parts) if nbrs is None else self._place(nbrs)
+        state = _batched_init(self.batch.model)(self.batch.materials, parts, nbrs, bodies)
+        return state, nbrs
+
+    def run_chunk(self, state, nbrs, t_end, overflows: list, chunk: int):
+        """One chunk for every member; on any member's overflow, reallocate the batch and rerun it."""
+        t_end = jnp.asarray(t_end, dtype=state.time.dtype)
+        step = int(np.max(np.asarray(state.step)))
+        while True:
+            new, new_nbrs, diags = _batched_advance(self.batch.model, self.chunk_steps)(
+                self.batch.materials, state, nbrs, t_end)
+            over = np.asarray(new_nbrs.did_buffer_overflow)[: self.batch.size]
+            if not over.any():
+                return new, new_nbrs, diags
+            overflows.append({"chunk": chunk, "step": step, "members": np.nonzero(over)[0].tolist()})
+            self.reallocations += 1
+            self.extra_capacity += max(8, int(0.75 * nbrs.idx.shape[-1]))
+            nbrs = self.allocate(state.particles)
+
+    def run(self, t_end: float, sample_times=(), on_sample=None, progress=None, nbrs=None) -> BatchResult:
+        """Advance every member to ``t_end``.
+
+        sample_times  times [s] at which ``on_sample(states, t)`` is called (at the first chunk end at or
+                      after each; t is the sample time) with the batched states, padding dropped
+        progress      optional callable(fraction done) after each chunk
+        nbrs          neighbour lists to start from (default: allocated for the batch)
+        """
+        state, nbrs = self.initial_state(nbrs)
+        size = self.batch.size
+        samples, overflows, rows = [], [], []
+        pending = sorted(float(t) for t in sample_times)
+        if pending and pending[0] <= 0.0 and on_sample is not None:
+            samples.append(on_sample(member_slice(state, size), pending.pop(0)))
+        wall, chunk, tol = 0.0, 0, 1e-6
+        while float(np.min(np.asarray(state.time)[:size])) < t_end * (1 - tol):
+            t0 = _time.perf_counter()
+            new, nbrs, diags = self.run_chunk(state, nbrs, t_end, overflows, chunk)
+            jax.block_until_ready(new)
+            wall += _time.perf_counter() - t0
+            for b in range(size):
+                report = nonfinite_report(member(new, b))
+                if report is not None:
+                    raise BatchError(f"member {b} (seed {self.batch.seeds[b]}): non-finite state near step "
+                                     f"{report['step']}: {report['nonfinite_particle_ids']}")
+            rows.append({k: np.asarray(v)[:size] for k, v in diags.items()})
+            state = new
+            chunk += 1
+            t_now = float(np.min(np.asarray(state.time)[:size]))
+            while pending and t_now >= pending[0] * (1 - tol):
+                t = pending.pop(0)
+                if on_sample is not None:
+                    samples.append(on_sample(member_slice(state, size), t))
+            if progress is not None:
+                progress(min(t_now / t_end, 1.0))
+        diags = {k: np.concatenate([r[k] for r in rows], axis=1) for k in rows[0]} if rows else {}
+        steps = int(np.max(np.asarray(state.step)))
+        return BatchResult(states=member_slice(state, size), diagnostics=diags, steps=steps, wall_s=wall,
+                           particles=self.batch.n, overflows=overflows, samples=samples)
+
+
+def member_slice(tree, size: int):
+    """The first ``size`` members of a batched pytree (drops the device-padding copies)."""
+    return jax.tree_util.tree_map(lambda a: a[:size], tree)

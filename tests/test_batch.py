@@ -1,0 +1,150 @@
+"""A batch of random layouts (awj_jax/batch.py) gives each member the result of its own run: unsharded,
+sharded over two (forced) CPU devices, and when one member's neighbour list overflows."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from awj_jax.batch import BatchRunner, build_batch, scene_for_seed
+from awj_jax.config import parse_scene
+from awj_jax.schema import ConfigError
+from awj_jax.simulate import prepare
+
+# 0.3 mm of TC4 under a 170 m/s water jet carrying 2 garnet triangles (h = 30 um) at random.
+TINY = """
+name = "tiny-random"
+[domain]
+lower = [-1.5e-4, -1.2e-4]
+upper = [1.5e-4, 1.4e-4]
+[discretisation]
+dx = 1.0e-5
+precision = "{precision}"
+[time]
+t_end = {t_end}
+chunk_steps = 50
+snapshots = 3
+[numerics]
+sort_every_chunks = 0
+[[blocks]]
+name = "target"
+material = "ti6al4v"
+role = "solid"
+lower = [-1.5e-4, -1.0e-4]
+upper = [1.5e-4, 0.0]
+[[blocks]]
+name = "base"
+material = "ti6al4v"
+role = "clamp"
+lower = [-1.5e-4, -1.2e-4]
+upper = [1.5e-4, -1.0e-4]
+[[blocks]]
+name = "jet"
+material = "water"
+lower = [-6.0e-5, 2.0e-5]
+upper = [6.0e-5, 1.3e-4]
+velocity = [0.0, -170.0]
+[[grains]]
+shape = "triangle"
+size = 3.0e-5
+layout = "random"
+jet = "jet"
+count = 2
+"""
+
+
+def tiny(precision="float64", t_end=6e-8, overrides=()):
+    return parse_scene(TINY.format(precision=precision, t_end=t_end), list(overrides))
+
+
+def single(scene, seed, chunk_steps=50):
+    prep = prepare(scene_for_seed(scene, seed))
+    prep.runner.chunk_steps = chunk_steps
+    state, nbrs = prep.start()
+    return prep.run(state, nbrs).state, prep.built.particles.n
+
+
+def assert_member_matches(states, b, ref, n):
+    np.testing.assert_allclose(np.asarray(states.particles.x[b][:n]), np.asarray(ref.particles.x), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(np.asarray(states.particles.v[b][:n]), np.asarray(ref.particles.v), rtol=1e-12,
+                               atol=1e-9)
+    np.testing.assert_allclose(np.asarray(states.bodies.X[b]), np.asarray(ref.bodies.X), rtol=0, atol=1e-14)
+    assert float(states.time[b]) == pytest.approx(float(ref.time), rel=1e-14)
+
+
+def test_batch_equals_separate_runs(x64):
+    scene = tiny()
+    batch = build_batch(scene, [0, 2])  # 20 and 19 grain nodes: the node passes' filler row is used
+    assert len({b.model.n_nodes for b in batch.built}) == 2
+    res = BatchRunner(batch).run(scene.time.t_end)
+    assert res.steps > 50 and not res.overflows
+    for b, seed in enumerate((0, 2)):
+        ref, n = single(scene, seed)
+        assert_member_matches(res.states, b, ref, n)
+    assert float(np.abs(np.asarray(res.states.bodies.X[0] - res.states.bodies.X[1])).max()) > 1e-6
+
+
+def test_overflowing_member_does_not_corrupt_the_others(x64):
+    scene = tiny(overrides=["numerics.capacity_multiplier=1.0"])  # lists exactly as wide as needed
+    batch = build_batch(scene, [0, 1])  # seed 1's list needs more room than seed 0's
+    search = batch.model.search
+    p = batch.particles
+    own = [search.allocate(p.x[b], 0, p.active[b]) for b in range(2)]
+    assert own[1].idx.shape[1] > own[0].idx.shape[1]
+    from awj_jax.batch import stack
+
+    narrow = stack([search.rebuild(p.x[b], own[0], max_occupancy=own[0].idx.shape[1], active=p.active[b])
+                    for b in range(2)])  # both members start with seed 0's capacity
+    runner = BatchRunner(batch)
+    res = runner.run(scene.time.t_end, nbrs=narrow)
+    print(res.overflows)
+    assert res.overflows and res.overflows[0]["members"] == [1] and runner.reallocations >= 1
+    for b, seed in enumerate((0, 1)):
+        ref, n = single(scene, seed)
+        assert_member_matches(res.states, b, ref, n)
+
+
+SHARDED = textwrap.dedent("""
+    import json, sys
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+    sys.path.insert(0, {tests!r})
+    from test_batch import tiny
+    from awj_jax.batch import BatchRunner, build_batch, seeds_mesh
+    scene = tiny()
+    batch = build_batch(scene, [0, 1, 2])  # 3 members on 2 devices: padded to 4
+    plain = BatchRunner(batch).run(scene.time.t_end).states
+    mesh = seeds_mesh()
+    sharded_runner = BatchRunner(batch, mesh=mesh)
+    state, _ = sharded_runner.initial_state()
+    devices = len(state.particles.x.sharding.device_set)
+    sharded = sharded_runner.run(scene.time.t_end).states
+    dx = float(np.abs(np.asarray(plain.particles.x) - np.asarray(sharded.particles.x)).max())
+    dv = float(np.abs(np.asarray(plain.particles.v) - np.asarray(sharded.particles.v)).max())
+    print(json.dumps({{"devices": len(jax.devices()), "state_devices": devices, "members": int(sharded.time.shape[0]),
+                      "padded": sharded_runner.padded, "max_dx": dx, "max_dv": dv}}))
+""")
+
+
+def test_sharded_over_two_devices_equals_unsharded():
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    code = SHARDED.format(tests=os.path.dirname(__file__))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    print(r)
+    assert r["devices"] == 2 and r["state_devices"] == 2 and r["padded"] == 4 and r["members"] == 3
+    assert r["max_dx"] <= 1e-14 and r["max_dv"] <= 1e-9
+
+
+def test_a_seed_needs_a_random_layout():
+    scene = parse_scene(TINY.format(precision="float32", t_end=1e-8).replace('layout = "random"', 'layout = "uniform"'))
+    with pytest.raises(ConfigError, match="no \\[\\[grains\\]\\] group with layout = 'random'"):
+        scene_for_seed(scene, 1)
+    with pytest.raises(ConfigError, match="seed = -1 is out of range"):
+        scene_for_seed(tiny(precision="float32"), -1)
