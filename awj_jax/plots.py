@@ -478,7 +478,7 @@ def _target_region(run, snap0: dict, names: list[str], dx: float):
 
 
 def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage", n_rows: int = 3, fig=None,
-                 panel_size=None):
+                 panel_size=None, window=None):
     """Several runs side by side: one column per run (RunData or paths), one row per instant.
 
     at_removed_area  list of kerf removed-area levels [m²]: row r shows, for each run, the snapshot whose
@@ -487,7 +487,8 @@ def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage",
     Each panel is zoomed on the target's top around the kerf (x within ± the largest top width, else 0.6 of the
     target's half width; y from surface0 - 1.5 x the largest depth - a margin to surface0 + a margin) and
     titled with its label, time and removed area. Continuous colourings share one colourbar. panel_size:
-    (width, height) [in] of a panel (default 3.2 in wide, height from the window's aspect). Returns the Figure.
+    (width, height) [in] of a panel (default 3.2 in wide, height from the window's aspect). window:
+    ((x0, x1), (y0, y1)) [m], one zoom for every panel (default: each run's own, as above). Returns the Figure.
     """
     _check_color(color)
     runs = [_as_run(r) for r in runs]
@@ -503,7 +504,8 @@ def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage",
         names = material_names(run)
         snap0 = run.snapshot(0)
         dx = particle_spacing(run, snap0)
-        columns.append((run, label, names, dx, _target_region(run, snap0, names, dx)[0]))
+        columns.append((run, label, names, dx, window if window is not None else _target_region(run, snap0, names,
+                                                                                               dx)[0]))
     if fig is None:
         import matplotlib.pyplot as plt
 

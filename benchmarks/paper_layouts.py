@@ -39,6 +39,20 @@ LABELS = {"paper-single-row": "single row", "paper-double-row": "double row", "p
 JET_BLOCK = 4  # index of the jet in the paper scenes' [[blocks]]
 SEED_SPEED = 170.0
 LEVELS = (1 / 3, 2 / 3, 1.0)
+MARGIN_DX = 0.1  # a length difference below 0.1 dx is not a measured difference
+MARGIN_DEG = 1.0  # nor a taper difference below 1 degree
+
+
+def verdict(difference: float, margin: float) -> str:
+    """'agrees' if the seed's claimed sign holds by more than margin, 'does not agree' if the opposite
+    holds by more than margin, else 'no measurable difference'."""
+    if not math.isfinite(difference):
+        return "not measurable"
+    if difference > margin:
+        return "agrees"
+    if difference < -margin:
+        return "does not agree"
+    return "no measurable difference"
 
 
 def overrides(speed: float, t_end: float | None) -> list[str]:
@@ -52,10 +66,13 @@ def overrides(speed: float, t_end: float | None) -> list[str]:
 
 
 def run_all(out_dir: Path, sets: list[str], reuse: bool) -> dict[str, dict]:
-    """Run the four scenes (or reuse finished runs); returns name -> {path, wall_s}."""
+    """Run the four scenes (or reuse finished runs, keeping their wall times from summary.json); returns
+    name -> {path, wall_s}."""
     from awj_jax.cli import main
 
     runs = {}
+    summary = out_dir / "summary.json"
+    previous = {n: r["wall_s"] for n, r in json.loads(summary.read_text())["runs"].items()} if summary.is_file() else {}
     for name in LAYOUTS:
         path = out_dir / f"{name}.h5"
         t0 = time.perf_counter()
@@ -66,11 +83,12 @@ def run_all(out_dir: Path, sets: list[str], reuse: bool) -> dict[str, dict]:
             rc = main(args)
             if rc != 0:
                 raise RuntimeError(f"awj run {name} failed with exit code {rc}")
+            runs[name] = {"path": path, "wall_s": time.perf_counter() - t0}
         else:
             from awj_jax.kerf_history import analyse_run
 
             analyse_run(path)
-        runs[name] = {"path": path, "wall_s": time.perf_counter() - t0}
+            runs[name] = {"path": path, "wall_s": previous.get(name, math.nan)}
     return runs
 
 
@@ -89,7 +107,7 @@ def centre_to_side(centres, profile, surface0: float, half_width: float) -> tupl
     return float(np.mean(d[mid])), float(np.mean(d[side]))
 
 
-def compare(runs: dict[str, dict], jet_half_width: float) -> dict:
+def compare(runs: dict[str, dict], jet_half_width: float, dx: float) -> dict:
     """Per-run figures at equal removed area, and the checks of the seed's claims."""
     from awj_jax.io import read_run
     from awj_jax.plots import read_kerf
@@ -101,16 +119,13 @@ def compare(runs: dict[str, dict], jet_half_width: float) -> dict:
         data[name] = {"run": run, "kerf": k, "table": run.tables["kerf"]}
     final = {n: float(d["table"]["removed_area"][-1]) for n, d in data.items()}
     a_ref = min(final.values())
-    out = {"final_removed_area_m2": final, "levels_m2": [], "by_level": []}
-    if a_ref <= 0.0:
-        out["note"] = "at least one layout removed nothing: no common removed-area level"
-        return out
-    for frac in LEVELS:
-        level = frac * a_ref
+    out = {"final_removed_area_m2": final, "levels_m2": [], "by_level": [], "basis": "equal removed area"}
+
+    def row_at(pick):
         row = {}
         for n, d in data.items():
             t, k = d["table"], d["kerf"]
-            i = int(np.argmin(np.abs(t["removed_area"] - level)))
+            i = pick(t)
             prof = k["profiles"][i]
             c, s = centre_to_side(k["centres"], prof, k["surface0"], jet_half_width)
             row[n] = {"snapshot": i, "time_s": float(t["time"][i]), "removed_area_m2": float(t["removed_area"][i]),
@@ -118,30 +133,40 @@ def compare(runs: dict[str, dict], jet_half_width: float) -> dict:
                       "bottom_width_m": float(t["bottom_width"][i]), "taper_deg": float(t["taper_deg"][i]),
                       "flatness_m": flatness(k["centres"], prof, jet_half_width), "centre_depth_m": c,
                       "side_depth_m": s}
+        return row
+
+    if a_ref <= 0.0:
+        # no common level: compare the final snapshots (equal time), and say so
+        out["basis"] = "final snapshots (equal time): at least one layout removed nothing, so there is no common " \
+                       "removed-area level"
+        out["levels_m2"].append(math.nan)
+        out["by_level"].append(row_at(lambda t: len(t["time"]) - 1))
+    for frac in LEVELS if a_ref > 0.0 else ():
+        level = frac * a_ref
         out["levels_m2"].append(level)
-        out["by_level"].append(row)
+        out["by_level"].append(row_at(lambda t, level=level: int(np.argmin(np.abs(t["removed_area"] - level)))))
     first, last = out["by_level"][0], out["by_level"][-1]
-    single = last["paper-single-row"]
+    single, rnd, uni = last["paper-single-row"], last["paper-random"], last["paper-uniform"]
     claims = [
         {"claim": "a single row cuts a V-shaped slit: deeper at the centre than at the sides",
          "measured": f"single row at the last level: centre depth {single['centre_depth_m'] * 1e6:.1f} um, "
                      f"sides {single['side_depth_m'] * 1e6:.1f} um",
-         "agrees": bool(single["centre_depth_m"] > 1.5 * max(single["side_depth_m"], 0.0))},
+         "verdict": verdict(single["centre_depth_m"] - single["side_depth_m"], MARGIN_DX * dx)},
         {"claim": "the random layout's slit has a larger taper than the uniform one's",
-         "measured": f"taper at the last level: random {last['paper-random']['taper_deg']:.1f} deg, uniform "
-                     f"{last['paper-uniform']['taper_deg']:.1f} deg",
-         "agrees": bool(last["paper-random"]["taper_deg"] > last["paper-uniform"]["taper_deg"])},
+         "measured": f"taper at the last level: random {rnd['taper_deg']:.1f} deg, uniform {uni['taper_deg']:.1f} deg",
+         "verdict": verdict(rnd["taper_deg"] - uni["taper_deg"], MARGIN_DEG)},
         {"claim": "the uniform layout's initial dent is flatter than the random one's",
          "measured": f"profile RMS under the jet at the first level: uniform "
                      f"{first['paper-uniform']['flatness_m'] * 1e6:.2f} um, random "
                      f"{first['paper-random']['flatness_m'] * 1e6:.2f} um",
-         "agrees": bool(first["paper-uniform"]["flatness_m"] < first["paper-random"]["flatness_m"])},
+         "verdict": verdict(first["paper-random"]["flatness_m"] - first["paper-uniform"]["flatness_m"],
+                            MARGIN_DX * dx)},
     ]
     out["claims"] = claims
     return out
 
 
-def figures(runs: dict[str, dict], cmp: dict, out_dir: Path) -> list[Path]:
+def figures(runs: dict[str, dict], cmp: dict, out_dir: Path, jet_half_width: float) -> list[Path]:
     """depth/removed area vs time, profiles at equal removed area, particles side by side."""
     import matplotlib
 
@@ -165,6 +190,7 @@ def figures(runs: dict[str, dict], cmp: dict, out_dir: Path) -> list[Path]:
     plt.close(fig)
     written.append(p)
     if cmp.get("levels_m2"):
+        finite = all(math.isfinite(v) for v in cmp["levels_m2"])
         n = len(cmp["levels_m2"])
         fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), layout="constrained", squeeze=False)
         for ax, level, row in zip(axes[0], cmp["levels_m2"], cmp["by_level"]):
@@ -172,15 +198,18 @@ def figures(runs: dict[str, dict], cmp: dict, out_dir: Path) -> list[Path]:
                 k = read_kerf(read_run(r["path"]))
                 i = row[name]["snapshot"]
                 ax.plot(k["centres"] * 1e6, (k["profiles"][i] - k["surface0"]) * 1e6, label=LABELS[name])
-            ax.set(xlabel="x [µm]", ylabel="surface - initial [µm]", title=f"removed area ≈ {level * 1e12:.0f} µm²",
-                   xlim=(-300, 300))
+            title = f"removed area ≈ {level * 1e12:.0f} µm²" if math.isfinite(level) else "final snapshots"
+            ax.set(xlabel="x [µm]", ylabel="surface - initial [µm]", title=title, xlim=(-300, 300))
         axes[0][0].legend(fontsize="small")
-        p = out_dir / "profiles_at_equal_area.png"
+        p = out_dir / ("profiles_at_equal_area.png" if finite else "profiles_final.png")
         fig.savefig(p, dpi=150)
         plt.close(fig)
         written.append(p)
+        deepest = max(v["depth_m"] for row in cmp["by_level"] for v in row.values())
+        window = ((-1.5 * jet_half_width, 1.5 * jet_half_width), (-max(1.5 * deepest, 0.25 * jet_half_width),
+                                                                   0.3 * jet_half_width))
         fig = plot_layouts([r["path"] for r in runs.values()], [LABELS[n] for n in runs],
-                           at_removed_area=cmp["levels_m2"], color="damage")
+                           at_removed_area=cmp["levels_m2"] if finite else None, color="damage", window=window)
         p = out_dir / "layouts_side_by_side.png"
         fig.savefig(p, dpi=150)
         plt.close(fig)
@@ -188,7 +217,7 @@ def figures(runs: dict[str, dict], cmp: dict, out_dir: Path) -> list[Path]:
     return written
 
 
-def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict) -> Path:
+def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict, dx: float) -> Path:
     lines = [f"# The seed's four layouts at {speed:g} m/s", "",
              "Generated by `python benchmarks/paper_layouts.py" + (f" --speed {speed:g}" if speed != SEED_SPEED else "")
              + "` from the runs in this folder (scene overrides: " + (", ".join(sets) or "none") + ").",
@@ -203,11 +232,10 @@ def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict) -> Path:
                      f"{t['top_width'][-1] * 1e6:.0f} | {t['taper_deg'][-1]:.1f} | "
                      f"{t['removed_area'][-1] * 1e12:.0f} | "
                      f"{t['mass_eroded'][-1]:.3g} |")
-    lines += ["", "## At equal removed area", ""]
-    if not cmp.get("levels_m2"):
-        lines.append(cmp.get("note", ""))
+    lines += ["", f"## Compared at {cmp['basis']}", ""]
     for level, row in zip(cmp.get("levels_m2", []), cmp.get("by_level", [])):
-        lines += [f"Removed area ≈ {level * 1e12:.0f} µm²:", "",
+        head = f"Removed area ≈ {level * 1e12:.0f} µm²:" if math.isfinite(level) else "Final snapshots:"
+        lines += [head, "",
                   "| layout | t [µs] | area [µm²] | depth [µm] | top width [µm] | taper [deg] | dent RMS [µm] |"
                   " centre / side depth [µm] |", "|---|---|---|---|---|---|---|---|"]
         for name, v in row.items():
@@ -219,7 +247,9 @@ def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict) -> Path:
     if cmp.get("claims"):
         lines += ["## The seed's qualitative claims", ""]
         for c in cmp["claims"]:
-            lines.append(f"- {c['claim']}: **{'agrees' if c['agrees'] else 'does not agree'}** ({c['measured']}).")
+            lines.append(f"- {c['claim']}: **{c['verdict']}** ({c['measured']}).")
+        lines += ["", f"A difference counts when it exceeds {MARGIN_DX} dx ({MARGIN_DX * dx * 1e6:.1f} µm) for "
+                  f"lengths or {MARGIN_DEG:g} deg for the taper."]
         lines.append("")
     lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
     p = out_dir / "report.md"
@@ -248,12 +278,12 @@ def main(argv=None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     jet = scene.blocks[JET_BLOCK]
     runs = run_all(out_dir, sets, args.reuse)
-    cmp = compare(runs, 0.5 * (jet.upper[0] - jet.lower[0]))
-    figs = figures(runs, cmp, out_dir)
+    cmp = compare(runs, 0.5 * (jet.upper[0] - jet.lower[0]), scene.discretisation.dx)
+    figs = figures(runs, cmp, out_dir, 0.5 * (jet.upper[0] - jet.lower[0]))
     from machine import basic_info
 
     machine = basic_info()
-    rep = report(runs, cmp, figs, args.speed, sets, out_dir, machine)
+    rep = report(runs, cmp, figs, args.speed, sets, out_dir, machine, scene.discretisation.dx)
     summary = {"speed_m_s": args.speed, "overrides": sets, "machine": machine,
                "runs": {n: {"file": r["path"].name, "wall_s": r["wall_s"]} for n, r in runs.items()}, **cmp}
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
