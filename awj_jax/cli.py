@@ -6,6 +6,8 @@
     awj validate --list | --all [--markdown FILE]          list / run all cases
     awj plot RUN.h5 [--out DIR] [--color C,..] [--snapshot I]  PNG figures of a run
     awj kerf RUN.h5 [--tol M]                              (re)compute the kerf history of a run
+    awj montecarlo SCENE --seeds N [--first K] [--batch B] [--set ...] [--out MC.h5]
+                                                           kerf statistics over N random layouts
 
 A run of a jet (a fluid block or grains) on a target (a role = "solid" block) also writes its kerf history (in the HDF5
 file and as <run>_kerf.csv, <run>_profiles.csv) and its figures (<run>_*.png; --no-plots skips them).
@@ -33,6 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
+    r.add_argument("--seed", type=int, help="draw every random grain layout from this seed (group i from "
+                   "seed + i): member SEED of `awj montecarlo`")
 
     s = sub.add_parser("scenes", help="list built-in scenes")
     s.add_argument("--fields", action="store_true", help="list every scene key with its range")
@@ -45,6 +49,19 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--all", action="store_true", help="run every case")
     v.add_argument("--markdown", help="write the results table to this file (between the validation "
                    "markers if the file has them, e.g. README.md)")
+
+    mc = sub.add_parser("montecarlo", help="kerf statistics over many random grain layouts of a scene")
+    mc.add_argument("scene", help="built-in scene name or TOML path")
+    mc.add_argument("--seeds", type=int, required=True, help="number of seeds N")
+    mc.add_argument("--first", type=int, default=0, help="first seed (seeds FIRST .. FIRST + N - 1)")
+    mc.add_argument("--batch", type=int, default=8, help="seeds per vmapped batch (default 8)")
+    mc.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    mc.add_argument("--out", help="output HDF5 path (default: runs/<scene>_mc.h5)")
+    mc.add_argument("--no-resume", action="store_true", help="start afresh even if --out holds finished seeds")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.add_argument("--distributed", action="store_true",
+                    help="call jax.distributed.initialize() first (multi-host runs; its settings come from the "
+                    "environment, e.g. a cluster scheduler)")
 
     k = sub.add_parser("kerf", help="(re)compute the kerf history of a run file (HDF5 + CSV)")
     k.add_argument("run", help="run HDF5 file")
@@ -61,10 +78,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
-    from awj_jax.config import load_scene
+    from awj_jax.config import load_scene, resolved_toml
     from awj_jax.simulate import run_scene
 
     scene, text = load_scene(args.scene, args.overrides)
+    if args.seed is not None:
+        from awj_jax.batch import scene_for_seed
+
+        scene = scene_for_seed(scene, args.seed)
+        text = resolved_toml(scene)
     out = Path(args.out) if args.out else Path("runs") / f"{scene.name}.h5"
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists() and not args.overwrite:
@@ -162,6 +184,47 @@ def _cmd_validate(args) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
+def _cmd_montecarlo(args) -> int:
+    from awj_jax.config import load_scene
+    from awj_jax.montecarlo import METRICS, plot_monte_carlo, read_monte_carlo
+    from awj_jax.montecarlo import monte_carlo as run_mc
+
+    if args.seeds < 1:
+        print(f"awj montecarlo: --seeds {args.seeds} is out of range: must be >= 1", file=sys.stderr)
+        return 2
+    if args.batch < 1:
+        print(f"awj montecarlo: --batch {args.batch} is out of range: must be >= 1", file=sys.stderr)
+        return 2
+    if args.first < 0:
+        print(f"awj montecarlo: --first {args.first} is out of range: must be >= 0", file=sys.stderr)
+        return 2
+    if args.distributed:
+        import jax
+
+        jax.distributed.initialize()
+    scene, _ = load_scene(args.scene, args.overrides)
+    out = Path(args.out) if args.out else Path("runs") / f"{scene.name}_mc.h5"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    seeds = range(args.first, args.first + args.seeds)
+    try:
+        res = run_mc(scene, seeds, out, batch_size=args.batch, resume=not args.no_resume, progress=not args.quiet)
+    except ValueError as exc:
+        print(f"awj montecarlo: {exc}", file=sys.stderr)
+        return 2
+    mc = read_monte_carlo(out)
+    print(f"{scene.name}: {len(res.computed)} seeds run ({len(res.seeds) - len(res.computed)} already in {out}) in "
+          f"{res.wall_s:.1f} s, {res.particle_steps_per_s / 1e6:.3f} M particle-steps/s summed over the batch")
+    s, n = mc["summary"], int(mc["done"].sum())
+    for m in METRICS:
+        scale, unit = (1.0, "deg") if m == "taper_deg" else (1e12, "um^2") if m == "removed_area" else \
+            (1.0, "kg/m") if m.startswith("mass") else (1e6, "um")
+        print(f"  {m:14s} at t_end: mean {s['mean'][m][-1] * scale:.4g} {unit}, std {s['std'][m][-1] * scale:.3g}, "
+              f"95 % CI [{s['ci95_low'][m][-1] * scale:.4g}, {s['ci95_high'][m][-1] * scale:.4g}] ({n} seeds)")
+    written = plot_monte_carlo(out)
+    print(f"  wrote {out}" + "".join(f", {p.name}" for p in written))
+    return 0
+
+
 def _cmd_kerf(args) -> int:
     path = Path(args.run)
     if not path.is_file():
@@ -206,7 +269,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         cmds = {"run": _cmd_run, "scenes": _cmd_scenes, "validate": _cmd_validate, "plot": _cmd_plot,
-                "kerf": _cmd_kerf}
+                "kerf": _cmd_kerf, "montecarlo": _cmd_montecarlo}
         return cmds[args.command](args)
     except ConfigError as exc:
         print(f"awj: configuration error: {exc}", file=sys.stderr)

@@ -1,0 +1,75 @@
+"""Monte Carlo over random layouts (awj_jax/montecarlo.py, `awj montecarlo`): per-seed kerf metrics and
+their statistics in one HDF5 file, resumable, each seed reproducible alone with `awj run --seed`."""
+
+import math
+
+import h5py
+import numpy as np
+import pytest
+from test_batch import TINY
+
+from awj_jax.cli import main
+from awj_jax.io import read_run
+from awj_jax.montecarlo import METRICS, read_monte_carlo, summarize
+
+
+@pytest.fixture(scope="module")
+def mc_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mc")
+    scene = d / "tiny.toml"
+    scene.write_text(TINY.format(precision="float32", t_end=1.2e-7))
+    out = d / "tiny_mc.h5"
+    assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "2", "--out", str(out), "--quiet"]) == 0
+    first = read_monte_carlo(out)
+    # resume with one more seed: seeds 0 and 1 are not run again
+    assert main(["montecarlo", str(scene), "--seeds", "3", "--batch", "2", "--out", str(out), "--quiet"]) == 0
+    return scene, out, first
+
+
+def test_file_holds_every_seed_and_its_key(mc_run):
+    _, out, first = mc_run
+    mc = read_monte_carlo(out)
+    assert list(mc["seeds"]) == [0, 1, 2] and mc["done"].all()
+    assert mc["keys"].shape == (3, 2) and (mc["keys"][1] == [0, 1]).all()  # jax.random.PRNGKey(1)
+    assert mc["metrics"]["depth"].shape == (3, 4) and mc["profiles"].shape[:2] == (3, 4)
+    np.testing.assert_allclose(mc["time"], [0.0, 4e-8, 8e-8, 1.2e-7], rtol=1e-12)
+    assert (out.parent / "tiny_mc_mean_profile.png").stat().st_size > 0
+    assert (out.parent / "tiny_mc_depth.png").stat().st_size > 0
+    assert mc["summary"]["n"]["depth"][-1] == 3 and first["summary"]["n"]["depth"][-1] == 2
+
+
+def test_resume_does_not_redo_finished_seeds(mc_run):
+    _, out, first = mc_run
+    mc = read_monte_carlo(out)
+    for m in METRICS:  # seeds 0 and 1 are untouched by the second call
+        np.testing.assert_array_equal(mc["metrics"][m][:2], first["metrics"][m])
+    with h5py.File(out) as f:
+        assert f["metrics/depth"].shape[0] == 3
+
+
+def test_a_seed_alone_reproduces_its_member(mc_run, tmp_path):
+    scene, out, _ = mc_run
+    run_file = tmp_path / "seed2.h5"
+    assert main(["run", str(scene), "--seed", "2", "--out", str(run_file), "--quiet", "--no-plots"]) == 0
+    k = read_run(run_file).tables["kerf"]
+    mc = read_monte_carlo(out)
+    for m in ("depth", "removed_area", "mass_eroded"):
+        assert mc["metrics"][m][2, -1] == pytest.approx(k[m][-1], rel=1e-5, abs=1e-12), m
+
+
+def test_statistics_of_known_samples():
+    v = np.array([[1.0, 2.0], [2.0, 2.0], [3.0, np.nan]])
+    s = summarize(v)
+    t975 = 4.302652729911275  # Student t, 2 degrees of freedom
+    assert s["mean"][0] == pytest.approx(2.0) and s["std"][0] == pytest.approx(1.0)
+    assert s["ci95_high"][0] == pytest.approx(2.0 + t975 / math.sqrt(3.0))
+    assert s["n"].tolist() == [3, 2] and s["std"][1] == 0.0
+
+
+def test_bad_arguments_are_clear_errors(tmp_path, capsys):
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY.format(precision="float32", t_end=1e-8))
+    assert main(["montecarlo", str(scene), "--seeds", "0"]) == 2
+    assert "--seeds 0 is out of range" in capsys.readouterr().err
+    assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "0"]) == 2
+    assert "--batch 0 is out of range" in capsys.readouterr().err
