@@ -1,0 +1,125 @@
+"""Throughput of the vmapped seed axis: batch size B = 1, 2, 4, 8, 16 against B sequential runs.
+
+Scene: ``cutting`` (600 m/s jet, 3 garnet grains at random, Ti-6Al-4V), float32, each member a
+different random layout (seeds 0 .. B - 1). Each point runs in a fresh process: build the batch,
+run one warm-up chunk (compilation and the neighbour lists' capacity settle), then time ``--steps``
+steps of every member together. Throughput is particle-steps per second summed over the batch
+(B x N x steps / wall time); memory per member is the batched state's bytes / B (device arrays:
+particles, rates, bodies, neighbour lists) and the process's peak resident set size.
+
+The sequential reference is B = 1 (one member at a time through the same code): B sequential runs
+take B times its wall time, so the speed-up of a batch is its summed throughput over B = 1's.
+
+    python benchmarks/batch.py [--steps 200] [--sizes 1 2 4 8 16]
+    python benchmarks/batch.py --quick          # B = 1, 2 and 10 steps (smoke test)
+
+Results: ``benchmarks/results/batch.json`` and ``batch.png`` (``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import time
+from pathlib import Path
+
+from machine import machine_info
+from timing import child_point
+
+RESULTS = Path(__file__).resolve().parent / "results"
+SCENE = "cutting"
+
+
+def point(size: int, steps: int) -> dict:
+    import jax
+
+    from awj_jax.batch import BatchRunner, build_batch
+    from awj_jax.config import load_scene
+
+    scene = load_scene(SCENE, ["time.snapshots=0"])[0]
+    batch = build_batch(scene, range(size))
+    runner = BatchRunner(batch, chunk_steps=min(steps, 50))
+    state, nbrs = runner.initial_state()
+    overflows = []
+    t0 = time.perf_counter()
+    state, nbrs, _ = runner.run_chunk(state, nbrs, 1.0, overflows, 0)  # compile + warm-up
+    jax.block_until_ready(state)
+    compile_s = time.perf_counter() - t0
+    n_chunks = max(1, steps // runner.chunk_steps)
+    t0 = time.perf_counter()
+    for c in range(n_chunks):
+        state, nbrs, _ = runner.run_chunk(state, nbrs, 1.0, overflows, c + 1)
+    jax.block_until_ready(state)
+    wall = time.perf_counter() - t0
+    timed = n_chunks * runner.chunk_steps
+    state_bytes = sum(a.nbytes for a in jax.tree_util.tree_leaves(state))
+    nbr_bytes = int(nbrs.idx.nbytes)
+    return {"batch": size, "particles_per_member": batch.n, "steps": timed, "wall_s": wall,
+            "wall_s_per_step": wall / timed, "particle_steps_per_s": size * batch.n * timed / wall,
+            "compile_and_warmup_s": compile_s, "state_bytes_per_member": state_bytes / size,
+            "neighbour_list_bytes_per_member": nbr_bytes / size,
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "overflow_reruns": len(overflows), "devices": len(jax.local_devices())}
+
+
+def plot(report: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts = report["points"]
+    b = [p["batch"] for p in pts]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+    a1.plot(b, [p["particle_steps_per_s"] / 1e6 for p in pts], "o-", label="batched")
+    seq = pts[0]["particle_steps_per_s"] / 1e6
+    a1.axhline(seq, color="k", ls="--", label="sequential runs (B = 1)")
+    a1.set(xscale="log", xlabel="batch size B", ylabel="M particle-steps/s (summed)", xticks=b, xticklabels=b,
+           title="throughput")
+    a1.legend()
+    a2.plot(b, [p["state_bytes_per_member"] / 1e6 for p in pts], "o-", label="state")
+    a2.plot(b, [p["neighbour_list_bytes_per_member"] / 1e6 for p in pts], "s-", label="neighbour list")
+    a2.set(xscale="log", xlabel="batch size B", ylabel="MB per member", xticks=b, xticklabels=b,
+           title="device memory per member")
+    a2.legend()
+    fig.suptitle(f"{report['scene']} scene, float32, {report['machine'].get('cpu', '?')}", fontsize="small")
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--note", default="")
+    ap.add_argument("--out", type=Path, default=RESULTS / "batch.json")
+    ap.add_argument("--point", nargs=2, type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.point:
+        print(json.dumps(point(*args.point)))
+        return 0
+    if args.quick:
+        args.sizes, args.steps = [1, 2], 10
+    points = []
+    for b in args.sizes:
+        p = child_point(__file__, ["--point", str(b), str(args.steps)])
+        points.append(p)
+        print(f"B = {b:2d}: {p['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s summed, "
+              f"{1e3 * p['wall_s_per_step']:.1f} ms per batched step, "
+              f"{p['state_bytes_per_member'] / 1e6:.2f} MB state per member", flush=True)
+    base = points[0]["particle_steps_per_s"]
+    report = {"machine": machine_info(), "note": args.note, "quick": args.quick, "scene": SCENE,
+              "precision": "float32", "points": points,
+              "speedup_over_sequential": {str(p["batch"]): p["particle_steps_per_s"] / base for p in points}}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(report, indent=2) + "\n")
+    plot(report, args.out.with_suffix(".png"))
+    for b, s in report["speedup_over_sequential"].items():
+        print(f"B = {b}: {s:.2f} x the throughput of sequential runs")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,25 @@
+"""Smoke test of benchmarks/batch.py at --quick size (B = 1 and 2, each a fresh process)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "batch.py"
+
+
+def test_batch_benchmark_quick_writes_json_and_plot(tmp_path):
+    out = tmp_path / "batch.json"
+    run = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--note", "smoke", "--out", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    report = json.loads(out.read_text())
+    assert [p["batch"] for p in report["points"]] == [1, 2]
+    for p in report["points"]:
+        rate = p["batch"] * p["particles_per_member"] * p["steps"] / p["wall_s"]
+        assert abs(p["particle_steps_per_s"] - rate) < 1e-6 * rate
+        assert p["state_bytes_per_member"] > 0
+    assert report["speedup_over_sequential"]["1"] == 1.0
+    assert out.with_suffix(".png").stat().st_size > 0
