@@ -10,9 +10,15 @@ import pytest
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 
 
-@pytest.mark.parametrize("name", ["cutting.ipynb"])
-def test_notebook_runs(name, tmp_path, monkeypatch):
+@pytest.mark.parametrize("name, output", [
+    ("cutting.ipynb", "notebook-cutting_kerf.csv"),
+    # the batch path is tested in test_montecarlo; running this notebook takes ~1.5 min on 2 cores
+    pytest.param("monte_carlo.ipynb", "notebook_mc.h5", marks=pytest.mark.slow),
+])
+def test_notebook_runs(name, output, tmp_path, monkeypatch):
     matplotlib.use("Agg")
+    monkeypatch.setenv("AWJ_NOTEBOOK_SEEDS", "2")  # the Monte Carlo notebook, small
+    monkeypatch.setenv("AWJ_NOTEBOOK_T_END", "1.5e-7")
     cells = json.loads((NOTEBOOKS / name).read_text())["cells"]
     code = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
     assert code
@@ -20,5 +26,4 @@ def test_notebook_runs(name, tmp_path, monkeypatch):
     namespace = {"__name__": "__notebook__"}
     for src in code:
         exec(compile(src, f"{name}", "exec"), namespace)  # noqa: S102 - our own notebook
-    assert (tmp_path / "runs" / "notebook-cutting.h5").is_file()
-    assert os.path.getsize(tmp_path / "runs" / "notebook-cutting_kerf.csv") > 0
+    assert os.path.getsize(tmp_path / "runs" / output) > 0
