@@ -478,7 +478,7 @@ def _target_region(run, snap0: dict, names: list[str], dx: float):
 
 
 def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage", n_rows: int = 3, fig=None,
-                 panel_size=None, window=None):
+                 panel_size=None, window=None, snapshots=None):
     """Several runs side by side: one column per run (RunData or paths), one row per instant.
 
     at_removed_area  list of kerf removed-area levels [m²]: row r shows, for each run, the snapshot whose
@@ -488,7 +488,8 @@ def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage",
     target's half width; y from surface0 - 1.5 x the largest depth - a margin to surface0 + a margin) and
     titled with its label, time and removed area. Continuous colourings share one colourbar. panel_size:
     (width, height) [in] of a panel (default 3.2 in wide, height from the window's aspect). window:
-    ((x0, x1), (y0, y1)) [m], one zoom for every panel (default: each run's own, as above). Returns the Figure.
+    ((x0, x1), (y0, y1)) [m], one zoom for every panel (default: each run's own, as above). snapshots: per run,
+    the snapshot index of each row (instead of at_removed_area / the time fractions). Returns the Figure.
     """
     _check_color(color)
     runs = [_as_run(r) for r in runs]
@@ -498,7 +499,7 @@ def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage",
     if len(labels) != len(runs):
         raise ValueError(f"{len(labels)} labels for {len(runs)} runs")
     levels = None if at_removed_area is None else list(np.atleast_1d(at_removed_area))
-    nr = len(levels) if levels is not None else n_rows
+    nr = len(snapshots[0]) if snapshots is not None else len(levels) if levels is not None else n_rows
     columns = []  # (run, label, names, dx, window)
     for run, label in zip(runs, labels):
         names = material_names(run)
@@ -517,7 +518,9 @@ def plot_layouts(runs, labels=None, at_removed_area=None, color: str = "damage",
     panels = []  # (ax, snap, time, area, names, dx, window, label)
     for c, (run, label, names, dx, window) in enumerate(columns):
         areas = snapshot_removed_area(run)
-        if levels is not None:
+        if snapshots is not None:
+            picks = list(snapshots[c])
+        elif levels is not None:
             if areas is None:
                 raise KerfDataMissing(f"at_removed_area needs the kerf table of {run.path}")
             if not np.isfinite(areas).any():

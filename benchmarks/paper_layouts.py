@@ -55,9 +55,12 @@ def verdict(difference: float, margin: float) -> str:
     return "no measurable difference"
 
 
+SNAPSHOTS = 30  # samples of the kerf per run (the scenes' own 12 are too coarse to match removal levels)
+
+
 def overrides(speed: float, t_end: float | None) -> list[str]:
-    """--set overrides for a jet speed (none at the seed's 170 m/s unless t_end is given)."""
-    out = []
+    """--set overrides for a jet speed and the study's snapshot count."""
+    out = [f"time.snapshots={SNAPSHOTS}"]
     if speed != SEED_SPEED:
         out.append(f"blocks[{JET_BLOCK}].velocity=[0.0,{-speed!r}]")
     if t_end is not None:
@@ -92,6 +95,14 @@ def run_all(out_dir: Path, sets: list[str], reuse: bool) -> dict[str, dict]:
     return runs
 
 
+def dent_area(profile, surface0: float, dx: float) -> float:
+    """Area [m^2] of the dent: sum over every column of max(surface0 - y_s, 0) dx (an empty column counts to
+    the target's bottom as NaN -> left out). Unlike the kerf's removed area (the contiguous run around the
+    deepest column) it grows with every crater, so it orders the snapshots by how much was removed."""
+    d = surface0 - profile
+    return float(np.nansum(np.clip(d, 0.0, None)) * dx)
+
+
 def flatness(centres, profile, half_width: float) -> float:
     """RMS [m] of the surface profile about its mean over |x| < half_width (NaN columns left out)."""
     sel = (np.abs(centres) < half_width) & np.isfinite(profile)
@@ -108,7 +119,8 @@ def centre_to_side(centres, profile, surface0: float, half_width: float) -> tupl
 
 
 def compare(runs: dict[str, dict], jet_half_width: float, dx: float) -> dict:
-    """Per-run figures at equal removed area, and the checks of the seed's claims."""
+    """Per-run figures at equal removed (dent) area, or at the final snapshots when a run removed nothing,
+    and the checks of the seed's claims."""
     from awj_jax.io import read_run
     from awj_jax.plots import read_kerf
 
@@ -117,18 +129,26 @@ def compare(runs: dict[str, dict], jet_half_width: float, dx: float) -> dict:
         run = read_run(r["path"])
         k = read_kerf(run)
         data[name] = {"run": run, "kerf": k, "table": run.tables["kerf"]}
-    final = {n: float(d["table"]["removed_area"][-1]) for n, d in data.items()}
+    for d in data.values():
+        k = d["kerf"]
+        d["dent"] = np.array([dent_area(p, k["surface0"], dx) for p in k["profiles"]])
+    final = {n: float(d["dent"][-1]) for n, d in data.items()}
     a_ref = min(final.values())
-    out = {"final_removed_area_m2": final, "levels_m2": [], "by_level": [], "basis": "equal removed area"}
+    out = {"final_dent_area_m2": final, "levels_m2": [], "by_level": [],
+           "basis": "equal removed (dent) area: each run's first snapshot whose dent area reaches the level"}
+
+    def first_reaching(d, level):
+        return int(np.argmax(d["dent"] >= level * (1 - 1e-9)))
 
     def row_at(pick):
         row = {}
         for n, d in data.items():
             t, k = d["table"], d["kerf"]
-            i = pick(t)
+            i = pick(d)
             prof = k["profiles"][i]
             c, s = centre_to_side(k["centres"], prof, k["surface0"], jet_half_width)
-            row[n] = {"snapshot": i, "time_s": float(t["time"][i]), "removed_area_m2": float(t["removed_area"][i]),
+            row[n] = {"snapshot": i, "time_s": float(t["time"][i]), "dent_area_m2": float(d["dent"][i]),
+                      "removed_area_m2": float(t["removed_area"][i]),
                       "depth_m": float(t["depth"][i]), "top_width_m": float(t["top_width"][i]),
                       "bottom_width_m": float(t["bottom_width"][i]), "taper_deg": float(t["taper_deg"][i]),
                       "flatness_m": flatness(k["centres"], prof, jet_half_width), "centre_depth_m": c,
@@ -140,11 +160,11 @@ def compare(runs: dict[str, dict], jet_half_width: float, dx: float) -> dict:
         out["basis"] = "final snapshots (equal time): at least one layout removed nothing, so there is no common " \
                        "removed-area level"
         out["levels_m2"].append(math.nan)
-        out["by_level"].append(row_at(lambda t: len(t["time"]) - 1))
+        out["by_level"].append(row_at(lambda d: len(d["table"]["time"]) - 1))
     for frac in LEVELS if a_ref > 0.0 else ():
         level = frac * a_ref
         out["levels_m2"].append(level)
-        out["by_level"].append(row_at(lambda t, level=level: int(np.argmin(np.abs(t["removed_area"] - level)))))
+        out["by_level"].append(row_at(lambda t, level=level: first_reaching(t, level)))
     first, last = out["by_level"][0], out["by_level"][-1]
     single, rnd, uni = last["paper-single-row"], last["paper-random"], last["paper-uniform"]
     claims = [
@@ -198,7 +218,7 @@ def figures(runs: dict[str, dict], cmp: dict, out_dir: Path, jet_half_width: flo
                 k = read_kerf(read_run(r["path"]))
                 i = row[name]["snapshot"]
                 ax.plot(k["centres"] * 1e6, (k["profiles"][i] - k["surface0"]) * 1e6, label=LABELS[name])
-            title = f"removed area ≈ {level * 1e12:.0f} µm²" if math.isfinite(level) else "final snapshots"
+            title = f"dent area ≥ {level * 1e12:.0f} µm²" if math.isfinite(level) else "final snapshots"
             ax.set(xlabel="x [µm]", ylabel="surface - initial [µm]", title=title, xlim=(-300, 300))
         axes[0][0].legend(fontsize="small")
         p = out_dir / ("profiles_at_equal_area.png" if finite else "profiles_final.png")
@@ -208,8 +228,9 @@ def figures(runs: dict[str, dict], cmp: dict, out_dir: Path, jet_half_width: flo
         deepest = max(v["depth_m"] for row in cmp["by_level"] for v in row.values())
         window = ((-1.5 * jet_half_width, 1.5 * jet_half_width), (-max(1.5 * deepest, 0.25 * jet_half_width),
                                                                    0.3 * jet_half_width))
-        fig = plot_layouts([r["path"] for r in runs.values()], [LABELS[n] for n in runs],
-                           at_removed_area=cmp["levels_m2"] if finite else None, color="damage", window=window)
+        picks = [[row[n]["snapshot"] for row in cmp["by_level"]] for n in runs]
+        fig = plot_layouts([r["path"] for r in runs.values()], [LABELS[n] for n in runs], color="damage",
+                           window=window, snapshots=picks)
         p = out_dir / "layouts_side_by_side.png"
         fig.savefig(p, dpi=150)
         plt.close(fig)
@@ -234,12 +255,13 @@ def report(runs, cmp, figs, speed, sets, out_dir: Path, machine: dict, dx: float
                      f"{t['mass_eroded'][-1]:.3g} |")
     lines += ["", f"## Compared at {cmp['basis']}", ""]
     for level, row in zip(cmp.get("levels_m2", []), cmp.get("by_level", [])):
-        head = f"Removed area ≈ {level * 1e12:.0f} µm²:" if math.isfinite(level) else "Final snapshots:"
+        head = f"Dent area ≥ {level * 1e12:.0f} µm²:" if math.isfinite(level) else "Final snapshots:"
         lines += [head, "",
-                  "| layout | t [µs] | area [µm²] | depth [µm] | top width [µm] | taper [deg] | dent RMS [µm] |"
-                  " centre / side depth [µm] |", "|---|---|---|---|---|---|---|---|"]
+                  "| layout | snapshot | t [µs] | dent area [µm²] | kerf area [µm²] | depth [µm] | top width [µm] | "
+                  "taper [deg] | dent RMS [µm] | centre / side depth [µm] |", "|---" * 10 + "|"]
         for name, v in row.items():
-            lines.append(f"| {LABELS[name]} | {v['time_s'] * 1e6:.2f} | {v['removed_area_m2'] * 1e12:.0f} | "
+            lines.append(f"| {LABELS[name]} | {v['snapshot']} | {v['time_s'] * 1e6:.2f} | "
+                         f"{v['dent_area_m2'] * 1e12:.0f} | {v['removed_area_m2'] * 1e12:.0f} | "
                          f"{v['depth_m'] * 1e6:.1f} | {v['top_width_m'] * 1e6:.0f} | {v['taper_deg']:.1f} | "
                          f"{v['flatness_m'] * 1e6:.2f} | {v['centre_depth_m'] * 1e6:.1f} / "
                          f"{v['side_depth_m'] * 1e6:.1f} |")
