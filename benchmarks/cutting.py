@@ -80,7 +80,8 @@ def step_point(variant: str, steps: int, target_particles: int | None) -> dict:
             "steps": res.steps, "wall_s": res.wall_s, "wall_s_per_step": res.wall_s / max(res.steps, 1),
             "particle_steps_per_s": res.particle_steps_per_s, "compile_and_warmup_s": compile_s,
             "timed_pass_reruns": reruns, "sim_time_s": [float(start.time), float(res.state.time)],
-            "compiled": {f: bool(getattr(m, f)) for f in FLAGS}}
+            "compiled": {f: bool(getattr(m, f)) for f in FLAGS} | {
+                "artificial_stress": bool(m.solids and m.artificial_stress > 0.0)}}  # a solids-only term
 
 
 def default_run_point() -> dict:
