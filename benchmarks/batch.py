@@ -7,8 +7,9 @@ steps of every member together. Throughput is particle-steps per second summed o
 (B x N x steps / wall time); memory per member is the batched state's bytes / B (device arrays:
 particles, rates, bodies, neighbour lists) and the process's peak resident set size.
 
-The sequential reference is B = 1 (one member at a time through the same code): B sequential runs
-take B times its wall time, so the speed-up of a batch is its summed throughput over B = 1's.
+The sequential reference is one run through the plain Runner (the `awj run` path, particle sorting
+included): B sequential runs take B times its wall time, so the speed-up of a batch is its summed
+throughput over the plain runner's.
 
     python benchmarks/batch.py [--steps 200] [--sizes 1 2 4 8 16]
     python benchmarks/batch.py --quick          # B = 1, 2 and 10 steps (smoke test)
@@ -47,11 +48,18 @@ def point(size: int, steps: int) -> dict:
     jax.block_until_ready(state)
     compile_s = time.perf_counter() - t0
     n_chunks = max(1, steps // runner.chunk_steps)
-    t0 = time.perf_counter()
-    for c in range(n_chunks):
-        state, nbrs, _ = runner.run_chunk(state, nbrs, 1.0, overflows, c + 1)
-    jax.block_until_ready(state)
-    wall = time.perf_counter() - t0
+    start, start_nbrs, reruns = state, nbrs, 0
+    while True:  # a timed pass whose lists overflowed (realloc + recompile) is rerun with the grown capacity
+        before = len(overflows)
+        state, nbrs = start, runner.allocate(start.particles) if reruns else start_nbrs
+        t0 = time.perf_counter()
+        for c in range(n_chunks):
+            state, nbrs, _ = runner.run_chunk(state, nbrs, 1.0, overflows, c + 1)
+        jax.block_until_ready(state)
+        wall = time.perf_counter() - t0
+        if len(overflows) == before or reruns >= 3:
+            break
+        reruns += 1
     timed = n_chunks * runner.chunk_steps
     state_bytes = sum(a.nbytes for a in jax.tree_util.tree_leaves(state))
     nbr_bytes = int(nbrs.idx.nbytes)
@@ -60,7 +68,21 @@ def point(size: int, steps: int) -> dict:
             "compile_and_warmup_s": compile_s, "state_bytes_per_member": state_bytes / size,
             "neighbour_list_bytes_per_member": nbr_bytes / size,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "overflow_reruns": len(overflows), "devices": len(jax.local_devices())}
+            "overflows": len(overflows), "timed_pass_reruns": reruns, "devices": len(jax.local_devices())}
+
+
+def runner_point(steps: int) -> dict:
+    """One run of the scene through the plain Runner (what `awj run` and B sequential runs use)."""
+    from timing import warm_then_time
+
+    from awj_jax.config import load_scene
+    from awj_jax.simulate import prepare
+
+    prep = prepare(load_scene(SCENE, ["time.snapshots=0"])[0])
+    state, nbrs = prep.start()
+    res, *_ = warm_then_time(prep.runner, state, nbrs, steps, min(steps, 50))
+    return {"batch": 0, "particles_per_member": res.particles, "steps": res.steps, "wall_s": res.wall_s,
+            "wall_s_per_step": res.wall_s / res.steps, "particle_steps_per_s": res.particle_steps_per_s}
 
 
 def plot(report: dict, path: Path) -> None:
@@ -73,8 +95,8 @@ def plot(report: dict, path: Path) -> None:
     b = [p["batch"] for p in pts]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
     a1.plot(b, [p["particle_steps_per_s"] / 1e6 for p in pts], "o-", label="batched")
-    seq = pts[0]["particle_steps_per_s"] / 1e6
-    a1.axhline(seq, color="k", ls="--", label="sequential runs (B = 1)")
+    seq = report["sequential"]["particle_steps_per_s"] / 1e6
+    a1.axhline(seq, color="k", ls="--", label="sequential runs (plain runner)")
     a1.set(xscale="log", xlabel="batch size B", ylabel="M particle-steps/s (summed)", xticks=b, xticklabels=b,
            title="throughput")
     a1.legend()
@@ -98,7 +120,8 @@ def main(argv=None) -> int:
     ap.add_argument("--point", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.point:
-        print(json.dumps(point(*args.point)))
+        size, steps = args.point
+        print(json.dumps(runner_point(steps) if size == 0 else point(size, steps)))
         return 0
     if args.quick:
         args.sizes, args.steps = [1, 2], 10
@@ -109,9 +132,11 @@ def main(argv=None) -> int:
         print(f"B = {b:2d}: {p['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s summed, "
               f"{1e3 * p['wall_s_per_step']:.1f} ms per batched step, "
               f"{p['state_bytes_per_member'] / 1e6:.2f} MB state per member", flush=True)
-    base = points[0]["particle_steps_per_s"]
+    seq = child_point(__file__, ["--point", "0", str(args.steps)])
+    print(f"plain runner: {seq['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s (B sequential runs)")
+    base = seq["particle_steps_per_s"]
     report = {"machine": machine_info(), "note": args.note, "quick": args.quick, "scene": SCENE,
-              "precision": "float32", "points": points,
+              "precision": "float32", "points": points, "sequential": seq,
               "speedup_over_sequential": {str(p["batch"]): p["particle_steps_per_s"] / base for p in points}}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2) + "\n")

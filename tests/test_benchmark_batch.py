@@ -10,6 +10,10 @@ from pathlib import Path
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "batch.py"
 
 
+def p_rate(p):
+    return p["particle_steps_per_s"]
+
+
 def test_batch_benchmark_quick_writes_json_and_plot(tmp_path):
     out = tmp_path / "batch.json"
     run = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--note", "smoke", "--out", str(out)],
@@ -21,5 +25,6 @@ def test_batch_benchmark_quick_writes_json_and_plot(tmp_path):
         rate = p["batch"] * p["particles_per_member"] * p["steps"] / p["wall_s"]
         assert abs(p["particle_steps_per_s"] - rate) < 1e-6 * rate
         assert p["state_bytes_per_member"] > 0
-    assert report["speedup_over_sequential"]["1"] == 1.0
+    seq = report["sequential"]
+    assert report["speedup_over_sequential"]["1"] == p_rate(report["points"][0]) / seq["particle_steps_per_s"]
     assert out.with_suffix(".png").stat().st_size > 0
