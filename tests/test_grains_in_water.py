@@ -67,4 +67,6 @@ def test_default_coupling_keeps_energy_and_time_step(x64):
 
 def test_lagged_node_acceleration_blows_up():
     r = collide("float32", "true", max_steps=300)  # the blow-up starts at contact, ~100 steps in
-    assert r["e_max"] > 2.0 and r["dt_min"] < 0.1
+    # How far it runs away is chaotic (measured: energy x73 and dt / 130 in one run, x1.7 and dt / 12 in a
+    # clean-clone run); either way it is far from the default coupling's 1.012 and 0.6 above.
+    assert r["e_max"] > 1.3 and r["dt_min"] < 0.25

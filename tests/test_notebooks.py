@@ -24,6 +24,11 @@ def test_notebook_runs(name, output, tmp_path, monkeypatch):
     assert code
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": "__notebook__"}
-    for src in code:
-        exec(compile(src, f"{name}", "exec"), namespace)  # noqa: S102 - our own notebook
+    import matplotlib.pyplot as plt
+
+    try:
+        for src in code:
+            exec(compile(src, f"{name}", "exec"), namespace)  # noqa: S102 - our own notebook
+    finally:
+        plt.close("all")
     assert os.path.getsize(tmp_path / "runs" / output) > 0

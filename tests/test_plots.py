@@ -93,6 +93,7 @@ def _check_png(p):
 
 def test_plot_run_writes_all_pngs(run_path, tmp_path):
     out = tmp_path / "figs"
+    before = set(plt.get_fignums())
     written = plots.plot_run(run_path, out)
     names = sorted(p.name for p in written)
     expected = sorted([f"cut_snapshot_{c}.png" for c in plots.COLORS] + ["cut_kerf_profiles.png", "cut_depth.png"])
@@ -100,7 +101,7 @@ def test_plot_run_writes_all_pngs(run_path, tmp_path):
     for p in written:
         assert p.parent == out
         _check_png(p)
-    assert not plt.get_fignums()  # plot_run leaves no pyplot figures open
+    assert set(plt.get_fignums()) == before  # plot_run leaves no pyplot figures open
 
 
 def test_unknown_colour_names_the_allowed_values(run_path):
