@@ -32,7 +32,7 @@ import numpy as np
 
 from awj_jax.config import parse_scene
 from awj_jax.io import read_run
-from awj_jax.kerf import Kerf, kerf_metrics
+from awj_jax.kerf import kerf_metrics
 from awj_jax.materials import resolve
 from awj_jax.profile import surface_profile
 from awj_jax.scene import material_names
@@ -92,6 +92,20 @@ def target_masses(snap: dict, target: np.ndarray) -> tuple[float, float, float]:
     return intact, eroded, outflow
 
 
+def target_grid(snap: dict, target: np.ndarray, dx: float) -> tuple[np.ndarray, float]:
+    """(column edges (C + 1,) [m] spanning the active target's x extent, initial surface height [m])."""
+    xt = snap["x"][target & snap["active"]]
+    lo, hi = float(xt[:, 0].min() - 0.5 * dx), float(xt[:, 0].max() + 0.5 * dx)
+    return lo + dx * np.arange(int(round((hi - lo) / dx)) + 1), float(xt[:, 1].max() + 0.5 * dx)
+
+
+def snapshot_kerf(snap: dict, solid: np.ndarray, edges, surface0: float, dx: float, tol: float, band: float = 0.1):
+    """(Kerf, column centres (C,), profile (C,), (intact, eroded, outflow) target mass) of one snapshot."""
+    tgt = target_mask(snap, solid)
+    centres, top = surface_profile(snap["x"], intact_mask(snap, tgt), edges, dx)
+    return kerf_metrics(centres, top, surface0, tol, band), centres, top, target_masses(snap, tgt)
+
+
 def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHistory:
     """Kerf metrics of every snapshot of the run file ``path``.
 
@@ -113,20 +127,14 @@ def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHisto
     target = target_mask(first, solid)
     if not target.any():
         raise NoTargetError(f"{path}: the scene has no target (no block with role = 'solid')")
-    xt = first["x"][target]
-    x_lo, x_hi = float(xt[:, 0].min() - 0.5 * dx), float(xt[:, 0].max() + 0.5 * dx)
-    surface0 = float(xt[:, 1].max() + 0.5 * dx)
-    edges = x_lo + dx * np.arange(int(round((x_hi - x_lo) / dx)) + 1)
+    edges, surface0 = target_grid(first, target, dx)
     tol = 0.5 * dx if tol is None else float(tol)
     rows = {k: [] for k in KERF_COLUMNS}
     profiles = []
     centres = None
     for i, (step, time) in enumerate(zip(run.steps, run.times)):
         snap = first if i == 0 else run.snapshot(i)
-        tgt = target_mask(snap, solid)
-        centres, top = surface_profile(snap["x"], intact_mask(snap, tgt), edges, dx)
-        k: Kerf = kerf_metrics(centres, top, surface0, tol, band)
-        intact, eroded, outflow = target_masses(snap, tgt)
+        k, centres, top, (intact, eroded, outflow) = snapshot_kerf(snap, solid, edges, surface0, dx, tol, band)
         profiles.append(top)
         for key, value in dataclasses.asdict(k).items():
             rows[key].append(value)
@@ -137,7 +145,7 @@ def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHisto
         rows["mass_outflow"].append(outflow)
     table = {k: np.asarray(v, np.int64 if k == "step" else np.float64) for k, v in rows.items()}
     return KerfHistory(centres=np.asarray(centres), profiles=np.asarray(profiles), table=table,
-                       surface0=surface0, dx=dx, x_range=(x_lo, x_hi))
+                       surface0=surface0, dx=dx, x_range=(float(edges[0]), float(edges[-1])))
 
 
 def write_hdf5(path, hist: KerfHistory) -> None:

@@ -31,9 +31,7 @@ import numpy as np
 
 from awj_jax.batch import BatchRunner, build_batch, member, seeds_mesh
 from awj_jax.config import Scene, resolved_toml
-from awj_jax.kerf import kerf_metrics
-from awj_jax.kerf_history import intact_mask, target_mask, target_masses
-from awj_jax.profile import surface_profile
+from awj_jax.kerf_history import snapshot_kerf, target_grid, target_mask
 from awj_jax.rollout import snapshot_fields
 
 METRICS = ("depth", "top_width", "bottom_width", "taper_deg", "removed_area", "wall_roughness", "mass_eroded",
@@ -67,16 +65,12 @@ class _KerfSampler:
         rows = []
         for b in range(int(states.time.shape[0])):
             snap = snapshot_fields(member(states, b), self.origin)
-            tgt = target_mask(snap, self.solid)
             if b not in self.grid:
-                xt = snap["x"][tgt & snap["active"]]
-                lo, hi = float(xt[:, 0].min() - 0.5 * self.dx), float(xt[:, 0].max() + 0.5 * self.dx)
-                edges = lo + self.dx * np.arange(int(round((hi - lo) / self.dx)) + 1)
-                self.grid[b] = (edges, float(xt[:, 1].max() + 0.5 * self.dx))
+                self.grid[b] = target_grid(snap, target_mask(snap, self.solid), self.dx)
             edges, s0 = self.grid[b]
-            centres, top = surface_profile(snap["x"], intact_mask(snap, tgt), edges, self.dx)
-            k = dataclasses.asdict(kerf_metrics(centres, top, s0, 0.5 * self.dx))
-            _, eroded, outflow = target_masses(snap, tgt)
+            kerf, centres, top, (_, eroded, outflow) = snapshot_kerf(snap, self.solid, edges, s0, self.dx,
+                                                                     0.5 * self.dx)
+            k = dataclasses.asdict(kerf)
             k.update(mass_eroded=eroded, mass_outflow=outflow, profile=top, centres=centres, surface0=s0)
             rows.append(k)
         return rows
