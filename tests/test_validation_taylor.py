@@ -8,7 +8,7 @@ from awj_jax.config import load_scene
 from awj_jax.scene import build
 from awj_jax.schema import ConfigError
 from awj_jax.validation import run_case
-from awj_jax.validation.taylor_bar import FACE_DIAMETER_MM, FINAL_LENGTH_MM, STEEL_287, measure
+from awj_jax.validation.taylor_bar import FACE_DIAMETER_MM, FINAL_LENGTH_MM, STEEL_287, fem_reference, measure
 
 
 def test_measure_reads_the_undeformed_bar():
@@ -59,4 +59,38 @@ def test_steel_taylor_bar_matches_fem():
     print(r.summary(), r.details)
     assert abs(r.details["length_error"]) <= r.details["length_tolerance"]  # the length already agrees
     assert r.details["kinetic_energy_left"] < 0.01
+    assert r.passed, r.summary()
+
+
+def test_fem_reference_runs_the_scene_bar():
+    """The code-to-code copper case builds its finite-element bar from the scene (radius, length, speed,
+    material, end time); on a coarse mesh the bar shortens and spreads and comes to rest."""
+    scene, _ = load_scene("taylor-bar-cu-146")
+    length, diameter, res = fem_reference(scene, nr=2)
+    assert (res.nr, res.nz) == (2, 13)
+    assert res.t_end >= scene.time.t_end
+    assert 0.7 * 25.4e-3 < length < 0.85 * 25.4e-3
+    assert 1.3 * 7.62e-3 < diameter < 1.8 * 7.62e-3
+    assert res.kinetic_left < 0.01
+
+
+@pytest.mark.slow
+def test_fem_steel_bar_matches_dynela_and_abaqus():
+    """The finite-element reference itself against the other codes' steel bar (REFERENCE.md): length to
+    1 %, face diameter to 3 % at 8 elements across the radius."""
+    scene, _ = load_scene(STEEL_287.scene)
+    length, diameter, res = fem_reference(scene, nr=8)
+    print(f"FEM steel bar: length {1e3 * length:.3f} mm (ref {STEEL_287.length_mm}), face diameter "
+          f"{1e3 * diameter:.3f} mm (ref {STEEL_287.diameter_mm}), {res.steps} steps, {res.wall_s:.0f} s")
+    assert abs(1e3 * length / STEEL_287.length_mm - 1.0) < 0.01
+    assert abs(1e3 * diameter / STEEL_287.diameter_mm - 1.0) < 0.03
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="at R0/dx = 15 the SPH face diameter is 10.72 mm vs the FEM's 12.08 mm "
+                   "(-11.3 %) and the final length 20.43 vs 19.81 mm (+3.1 %)")
+def test_copper_taylor_bar_matches_fem():
+    r = run_case("taylor-bar-cu-146-fem")
+    print(r.summary(), r.details)
+    assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
     assert r.passed, r.summary()

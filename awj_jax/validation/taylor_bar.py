@@ -4,6 +4,15 @@
 final length 18.69 mm, impact-face diameter 10.67 mm (Johnson & Cook 1983 test, as tabulated in
 the public HighRateExptData collection; REFERENCE.md).
 
+``taylor-bar-cu-146-fem`` (code to code): the same copper bar against this package's axisymmetric
+finite-element solution with the same constants (:mod:`awj_jax.validation.taylor_fem`), computed
+when the case runs: it tells the SPH discretisation error apart from the Johnson-Cook model's
+distance from the test. The finite elements are run with ``FEM_ELEMENTS_ACROSS`` elements across the
+radius (converged: 6 and 12 give final lengths 19.80 / 19.81 mm and face diameters 11.99 / 12.08 mm;
+the same solver gives the steel bar 26.49 mm and 11.35 mm at 8 elements against DynELA/Abaqus
+26.54 / 11.155 mm). Against the test, the finite-element bar is 6.0 % long and its face 13 % wide:
+that is the distance of the Johnson-Cook constants (frictionless rigid anvil) from the experiment.
+
 ``taylor-bar-42crmo4-287`` (code to code): 42CrMo4 steel, L0 = 32.4 mm, R0 = 3.2 mm, 287 m/s;
 final length 26.52-26.56 mm and face diameter 11.15-11.16 mm from axisymmetric FEM (DynELA and
 Abaqus; REFERENCE.md). The reference is the middle of each range. The two cases separate the
@@ -23,13 +32,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 
 import numpy as np
 
 from awj_jax.config import load_scene
+from awj_jax.materials import resolve
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
-from awj_jax.validation import Case, CaseResult
+from awj_jax.validation import Case, CaseResult, taylor_fem
 
 FINAL_LENGTH_MM = 18.69
 FACE_DIAMETER_MM = 10.67
@@ -38,19 +49,34 @@ DIAMETER_TOLERANCE = 0.05
 SOURCE = ("Johnson & Cook 1983 OFHC copper Taylor test, 146 m/s (HighRateExptData collection; REFERENCE.md)")
 
 
+FEM_ELEMENTS_ACROSS = 12
+
+
 @dataclasses.dataclass(frozen=True)
 class TaylorReference:
-    """One Taylor bar case: its scene and the reference final length and face diameter [mm]."""
+    """One Taylor bar case: its scene and the reference final length and face diameter [mm]
+    (``fem``: none stored, both computed by the finite-element bar of the scene's own constants)."""
 
     scene: str
     length_mm: float
     diameter_mm: float
     source: str
     dx_hint: str  # resolutions that divide the bar, for the error message
+    fem: bool = False
+    name: str = ""  # case name (default: the scene's)
+
+    @property
+    def case(self) -> str:
+        return self.name or self.scene
 
 
 COPPER_146 = TaylorReference("taylor-bar-cu-146", FINAL_LENGTH_MM, FACE_DIAMETER_MM, SOURCE,
                              "dx = R0/6, R0/15, R0/30 ... (0.635, 0.254, 0.127 mm) divide both")
+COPPER_146_FEM = TaylorReference(
+    "taylor-bar-cu-146", math.nan, math.nan,
+    f"axisymmetric finite elements (awj_jax.validation.taylor_fem), {FEM_ELEMENTS_ACROSS} elements across "
+    "the radius, same Johnson-Cook constants and EOS; computed, not stored",
+    COPPER_146.dx_hint, fem=True, name="taylor-bar-cu-146-fem")
 STEEL_287 = TaylorReference(
     "taylor-bar-42crmo4-287", 0.5 * (26.52 + 26.56), 0.5 * (11.15 + 11.16),
     "axisymmetric FEM, DynELA and Abaqus: final length 26.52-26.56 mm, face diameter 11.15-11.16 mm "
@@ -93,8 +119,22 @@ def simulate(overrides=(), ref: TaylorReference = COPPER_146):
     return scene, res, length, diameter
 
 
+def fem_reference(scene, nr: int = FEM_ELEMENTS_ACROSS):
+    """Finite-element (length, diameter) [m] and its FemResult for the bar of an SPH Taylor scene."""
+    (bar,) = [b for b in scene.blocks if b.role == "solid"]
+    (material,) = resolve([bar.material], scene.materials)
+    radius, length = bar.upper[0] - bar.lower[0], bar.upper[1] - bar.lower[1]
+    nz = max(1, round(nr * length / radius))
+    res = taylor_fem.run(material, radius, length, -bar.velocity[1], nr, nz, scene.time.t_end)
+    return res.length, res.diameter, res
+
+
 def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
     scene, res, length, diameter = simulate(overrides, ref)
+    fem = None
+    if ref.fem:
+        fem_length, fem_diameter, fem = fem_reference(scene)
+        ref = dataclasses.replace(ref, length_mm=1e3 * fem_length, diameter_mm=1e3 * fem_diameter)
     d = res.diagnostics
     ke_left = float(d["kinetic"][-1] / d["kinetic"][0])
     energy = d["kinetic"] + d["internal"]
@@ -103,7 +143,7 @@ def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
     metric = (f"final length; face diameter {diameter_mm:.2f} vs {ref.diameter_mm:g} mm, "
               f"{100 * diameter_error:+.1f} % (tol {100 * DIAMETER_TOLERANCE:.0f} %)")
     r = CaseResult.compare(
-        ref.scene, metric, length_mm, ref.length_mm, LENGTH_TOLERANCE,
+        ref.case, metric, length_mm, ref.length_mm, LENGTH_TOLERANCE,
         particles=int(res.particles), steps=res.steps, wall_s=res.wall_s, units="mm", reference_source=ref.source)
     r.passed = bool(r.passed and abs(diameter_error) <= DIAMETER_TOLERANCE)
     r.details = {
@@ -117,10 +157,19 @@ def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
         "max_plastic_strain": float(np.asarray(res.state.particles.solid.eps_p).max()),
         "dx_m": scene.discretisation.dx, "precision": scene.discretisation.precision,
     }
+    if fem is not None:
+        r.details["fem"] = {"elements_across": fem.nr, "elements_along": fem.nz, "steps": fem.steps,
+                            "wall_s": fem.wall_s, "energy_error": fem.energy_error,
+                            "kinetic_energy_left": fem.kinetic_left, "max_plastic_strain": fem.max_plastic_strain,
+                            "lift_off_mm": 1e3 * fem.lift_off}
+        r.wall_s += fem.wall_s
     return r
 
 
 CASE = Case("taylor-bar-cu-146", "axisymmetric OFHC copper Taylor bar at 146 m/s: final length and face diameter "
             "vs Johnson & Cook 1983", run)
+COPPER_FEM_CASE = Case("taylor-bar-cu-146-fem", "axisymmetric OFHC copper Taylor bar at 146 m/s: final length "
+                       "and face diameter vs finite elements with the same constants", functools.partial(
+                           run, ref=COPPER_146_FEM))
 STEEL_CASE = Case("taylor-bar-42crmo4-287", "axisymmetric 42CrMo4 steel Taylor bar at 287 m/s: final length and "
                   "face diameter vs FEM (DynELA, Abaqus)", functools.partial(run, ref=STEEL_287))
