@@ -100,6 +100,9 @@ class TimeSpec:
 class Numerics:
     av_alpha: float = spec(1.0, doc="artificial viscosity alpha", min=0.0, max=10.0)
     av_beta: float = spec(1.0, doc="artificial viscosity beta", min=0.0, max=10.0)
+    av_switch: Literal["none", "balsara"] = spec(
+        "none", doc="limiter of the artificial viscosity: none, or Balsara (1995), which scales it by "
+        "|div v| / (|div v| + |curl v|) so that shearing (plastic) flow is not damped as if it were a shock")
     viscosity: bool = spec(False, doc="physical (Newtonian) viscosity, Morris et al. 1997")
     gravity: tuple[float, float] = spec((0.0, 0.0), doc="body acceleration", units="m/s^2")
     skin_factor: float = spec(0.15, doc="neighbour skin / kernel support", min=0.0, max=2.0)

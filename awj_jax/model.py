@@ -22,6 +22,7 @@ class Model:
     kernel         'cubic' or 'wendland'
     h              smoothing length [m] (uniform)
     av_alpha/beta  Monaghan artificial viscosity coefficients
+    av_balsara     Balsara (1995) limiter of the artificial viscosity (physics/fluid.py)
     viscosity      Newtonian viscous stress (Morris et al. 1997) on/off
     walls          the scene has fixed wall particles (Adami et al. 2012)
     gravity        body acceleration [m/s^2]
@@ -61,6 +62,7 @@ class Model:
     h: float = 1.0
     av_alpha: float = 1.0
     av_beta: float = 1.0
+    av_balsara: bool = False
     viscosity: bool = False
     walls: bool = False
     gravity: tuple[float, float] = (0.0, 0.0)

@@ -12,7 +12,7 @@ included): B sequential runs take B times its wall time, so the speed-up of a ba
 throughput over the plain runner's.
 
     python benchmarks/batch.py [--steps 200] [--sizes 1 2 4 8 16] [--sharded 8 16 --devices 2]
-    python benchmarks/batch.py --quick          # B = 1, 2 and 10 steps (smoke test)
+    python benchmarks/batch.py --quick          # B = 2 and 10 steps (smoke test)
 
 ``--sharded B ...`` adds points whose seed axis is sharded over ``--devices`` forced host devices
 (``XLA_FLAGS=--xla_force_host_platform_device_count``, ``NamedSharding`` over a ``seeds`` mesh): on a
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
         print(json.dumps(runner_point(steps) if size == 0 else point(size, steps)))
         return 0
     if args.quick:
-        args.sizes, args.steps = [1, 2], 10
+        args.sizes, args.steps = [2], 10  # one batched point: each point is a fresh process and a compile
     points = []
     for b in args.sizes:
         p = child_point(__file__, ["--point", str(b), str(args.steps)])

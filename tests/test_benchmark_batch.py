@@ -1,4 +1,4 @@
-"""Smoke test of benchmarks/batch.py at --quick size (B = 1 and 2, each a fresh process)."""
+"""Smoke test of benchmarks/batch.py at --quick size (B = 2, plain and sharded, each a fresh process)."""
 
 from __future__ import annotations
 
@@ -20,13 +20,13 @@ def test_batch_benchmark_quick_writes_json_and_plot(tmp_path):
     run = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
     report = json.loads(out.read_text())
-    assert [p["batch"] for p in report["points"]] == [1, 2]
+    assert [p["batch"] for p in report["points"]] == [2]
     for p in report["points"]:
         rate = p["batch"] * p["particles_per_member"] * p["steps"] / p["wall_s"]
         assert abs(p["particle_steps_per_s"] - rate) < 1e-6 * rate
         assert p["state_bytes_per_member"] > 0
     seq = report["sequential"]
-    assert report["speedup_over_sequential"]["1"] == p_rate(report["points"][0]) / seq["particle_steps_per_s"]
+    assert report["speedup_over_sequential"]["2"] == p_rate(report["points"][0]) / seq["particle_steps_per_s"]
     assert out.with_suffix(".png").stat().st_size > 0
     # the sharded point ran its seed axis over two forced host devices
     (sharded,) = report["sharded"]

@@ -122,25 +122,12 @@ def rates(model, materials, parts, idx, accel=None):
         ctx["group"] = contact_lib.groups(materials, parts)
         ctx["vol0"] = parts.mass / materials.rho0[parts.mat]
 
+    if model.av_balsara and model.artificial_viscosity:
+        ctx["balsara"] = _balsara(model, ctx, parts, idx, pairs_of)
+
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
-        out = _pair_terms(model, ctx, pairs, (1, 1))
-        zeros = [jnp.zeros_like(a) for a in out]
-        for refl in model.reflections:
-            def mirrored(_, refl=refl):
-                acc = zeros
-                for pr in (pairs, pairs_of(rows[:, None], rows)):  # mirrored neighbours, and the own image
-                    acc = [a + b for a, b in zip(acc, _pair_terms(model, ctx, _mirror(model, parts.x, pr, refl), refl))]
-                return acc
-
-            # A ghost is at least as far from row i as i is from the plane: blocks of rows (sorted by cell)
-            # with no row within the kernel support of the plane skip the mirrored pass.
-            xr = parts.x[rows]
-            near = jnp.ones((), bool)
-            for axis in (0, 1):
-                if refl[axis] < 0:
-                    near = near & jnp.any(xr[:, axis] < model.cutoff)
-            out = [a + b for a, b in zip(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))]
+        out = _with_mirrors(model, parts.x, pairs, rows, pairs_of, lambda pr, refl: _pair_terms(model, ctx, pr, refl))
         shift = None
         if model.shifting > 0.0:
             shift = shifting_lib.shift(model, parts, pairs, _row_mask(parts.moving, pairs))
@@ -184,6 +171,80 @@ def rates(model, materials, parts, idx, accel=None):
         contact=contact,
     )
     return out, parts
+
+
+def _with_mirrors(model, x, pairs, rows, pairs_of, terms):
+    """Row sums ``terms(pairs, refl)`` (a list of (B,) arrays) plus those of the mirror images.
+
+    A ghost is at least as far from row i as i is from the plane: blocks of rows (sorted by cell) with
+    no row within the kernel support of the plane skip the mirrored pass.
+    """
+    out = terms(pairs, (1, 1))
+    zeros = [jnp.zeros_like(a) for a in out]
+    for refl in model.reflections:
+        def mirrored(_, refl=refl):
+            acc = zeros
+            for pr in (pairs, pairs_of(rows[:, None], rows)):  # mirrored neighbours, and the own image
+                acc = [a + b for a, b in zip(acc, terms(_mirror(model, x, pr, refl), refl))]
+            return acc
+
+        xr = x[rows]
+        near = jnp.ones((), bool)
+        for axis in (0, 1):
+            if refl[axis] < 0:
+                near = near & jnp.any(xr[:, axis] < model.cutoff)
+        out = [a + b for a, b in zip(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))]
+    return out
+
+
+def _balsara(model, ctx, parts, idx, pairs_of):
+    """Balsara (1995) factor f_i = |div v| / (|div v| + |curl v| + 1e-4 c_i / h), (N,) in [0, 1).
+
+    div v and curl v = dv_y/dx - dv_x/dy come from a pass of their own (same areas and material rule
+    as the solid's velocity gradient; axisymmetric div v includes the hoop rate v_r / r). The
+    artificial viscosity of a pair is scaled by (f_i + f_j) / 2: ~1 in compression, ~0 in shearing or
+    rotating flow (plastic flow is nearly isochoric), where Monaghan's term acts as a shear viscosity
+    ~ alpha c h / 8 that would add to the material's strength.
+    """
+    def block(idx_b, rows):
+        pairs = pairs_of(idx_b, rows)
+        return tuple(_with_mirrors(model, parts.x, pairs, rows, pairs_of,
+                                   lambda pr, refl: _velocity_derivative_terms(model, ctx, pr, refl)))
+
+    div, curl = map_rows(model.row_block, block, idx)
+    if model.axisymmetric:
+        div = div + ctx["inv_r"] * parts.v[:, 0]  # the hoop direction adds no vorticity
+    a, b = jnp.abs(div), jnp.abs(curl)
+    f = a / (a + b + 1e-4 * parts.c / model.h)
+    return jnp.where(parts.moving, f, 1.0)  # boundaries take their partner's factor (see _pair_terms)
+
+
+def _pair_mask(model, ctx, pairs):
+    """(B, K) bool: the pairs of one block that enter the SPH pair terms."""
+    if model.rigid:
+        # A rigid node meets the fluid through these pair terms (as a moving boundary) and every other
+        # body through the contact force only; two nodes never pair here.
+        g, own = pairs.gather, pairs.own
+        ri, rj = own(ctx["rigid"])[:, None], g(ctx["rigid"])
+        sph = (~ri & ~rj) | (ri & g(ctx["fluid"])) | (rj & own(ctx["fluid"])[:, None])
+        return _row_mask(ctx["rows"], pairs) & sph
+    return _row_mask(ctx["moving"], pairs)
+
+
+def _velocity_derivative_terms(model, ctx, pairs, refl):
+    """Row sums [div v, curl v] (in-plane parts), each (B,), with the velocity-gradient weights."""
+    sx, sy = refl
+    g, own = pairs.gather, pairs.own
+    mask = _pair_mask(model, ctx, pairs)
+    vol = jnp.where(mask, g(ctx["mass"]) / g(ctx["eta"]), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(ctx["mat"])[:, None] == g(ctx["mat"]), vol, 0.0)
+    du = own(ctx["ux"])[:, None] - sx * g(ctx["ux"])
+    dw = own(ctx["uy"])[:, None] - sy * g(ctx["uy"])
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    div = jnp.sum(-vol * (du * gx + dw * gy), axis=1)
+    curl = jnp.sum(-vol * (dw * gx - du * gy), axis=1)
+    return [div, curl]
 
 
 def _row_mask(moving, pairs):
@@ -252,14 +313,9 @@ def _pair_terms(model, ctx, pairs, refl):
     """
     sx, sy = refl
     g, own = pairs.gather, pairs.own
+    mask = _pair_mask(model, ctx, pairs)
     if model.rigid:
-        # A rigid node meets the fluid through these pair terms (as a moving boundary) and every other
-        # body through the contact force only; two nodes never pair here.
-        ri, rj = own(ctx["rigid"])[:, None], g(ctx["rigid"])
-        sph = (~ri & ~rj) | (ri & g(ctx["fluid"])) | (rj & own(ctx["fluid"])[:, None])
-        mask = _row_mask(ctx["rows"], pairs) & sph
-    else:
-        mask = _row_mask(ctx["moving"], pairs)
+        rj = g(ctx["rigid"])
     h = model.h
     eta2 = 0.01 * h * h
     mj = jnp.where(mask, g(ctx["mass"]), 0.0)  # masked once: every pair term carries m_j
@@ -285,6 +341,9 @@ def _pair_terms(model, ctx, pairs, refl):
     if model.artificial_viscosity:
         phi = h * vx / (pairs.r2 + eta2)
         pi = (-model.av_alpha * cbar * phi + model.av_beta * phi**2) / (0.5 * (etai + etaj))
+        if "balsara" in ctx:  # a boundary partner (wall, rigid node) takes the row's factor
+            fi = own(ctx["balsara"])[:, None]
+            pi = pi * 0.5 * (fi + jnp.where(g(ctx["moving"]), g(ctx["balsara"]), fi))
         coef = coef + jnp.where(vx < 0.0, pi, 0.0)
 
     if model.summation_density:
