@@ -7,9 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "cutting.py"
 
 
+@pytest.mark.slow  # a smoke test of a benchmark script: fresh processes, each a compile; -m slow
 def test_cutting_benchmark_quick_writes_json(tmp_path):
     out = tmp_path / "cutting.json"
     run = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--note", "smoke", "--out", str(out)],

@@ -41,8 +41,8 @@ def test_case_parameters_are_checked(case, override, msg):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="final length 20.4 mm vs 18.69 mm (+9 %) at R0/dx = 15, face diameter within "
-                   "the 5 % tolerance; see the issue-3 note and benchmarks/results/solid.json")
+@pytest.mark.xfail(strict=True, reason="final length 20.4 mm vs 18.69 mm (+9 %) at R0/dx = 15; finite elements with "
+                   "the same constants give 19.81 mm (+6 %): the Johnson-Cook constants, not only the numerics")
 def test_taylor_bar_matches_johnson_cook_1983():
     r = run_case("taylor-bar-cu-146")
     print(r.summary(), r.details)
