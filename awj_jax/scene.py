@@ -90,7 +90,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         h=float(h),
         av_alpha=n.av_alpha,
         av_beta=n.av_beta,
-        av_balsara=n.av_switch == "balsara" and (n.av_alpha != 0.0 or n.av_beta != 0.0),
+        av_balsara=n.av_switch == "balsara",
         viscosity=n.viscosity,
         walls=has_walls,
         gravity=tuple(float(g) for g in n.gravity),

@@ -28,7 +28,8 @@ Discretisation (r-z, x = (r, z), per radian)
   Lumped masses M_a = sum rho0 w_g0 N_a. Central differences (leap-frog):
   v^{n+1/2} = v^{n-1/2} + dt f^n / M, x^{n+1} = x^n + dt v^{n+1/2}.
 * Axis nodes (r = 0) keep v_r = 0. The anvil z = 0 is rigid and frictionless:
-  a node that would cross it is put on it with v_z = 0; it may lift off.
+  a node that would cross it is put on it, with the v_z that lands it there;
+  it may lift off.
 * Internal energy per element: de_e = dt / m_e sum_g w_g s_mid : d, with the
   mid-step stress; kinetic + internal energy is conserved up to what the
   kinematic anvil takes: a node that meets it is stopped dead, so the bottom
@@ -36,7 +37,8 @@ Discretisation (r-z, x = (r, z), per radian)
 * Time step: dt = cfl min_e l_e* / c_e, l_e* = area / longest diagonal,
   c_e = sqrt((rho0 c0^2 + 4G/3) / rho_e) (the elastic longitudinal speed).
 
-Measured at the end: the final length is the highest node, the face
+Measured at the end: the final length is the highest minus the lowest node
+(the bar may have lifted off the anvil), the face
 diameter 2 x the largest radius of the nodes within half an element height
 of the lowest node (the same rule as the SPH measurement).
 """
@@ -130,7 +132,8 @@ class BarModel:
 
 
 def _geometry(x, elements):
-    """N-independent geometry at the Gauss points: dN/dx (E, 4g, 4a, 2), r_g (E, 4), w_g = r det J (E, 4)."""
+    """Geometry of configuration x at the Gauss points: dN/dx (E, 4g, 4a, 2), r_g (E, 4), w_g = r det J (E, 4)
+    and det J (E, 4)."""
     xe = x[elements]  # (E, 4a, 2)
     J = jnp.einsum("eai,gak->egik", xe, _DN)
     det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
@@ -158,9 +161,10 @@ def _stable_dt(model, x, rho):
     return model.cfl * jnp.min(area / jnp.maximum(d1, d2) / _sound_speed(model, rho))
 
 
-def _forces(model, x, S, p):
-    """Nodal internal forces (Nn, 2) [N / rad] of the stresses s = S - p I at configuration x."""
-    dndx, r, w, _ = _geometry(x, model.elements)
+def _forces(model, x, S, p, geometry=None):
+    """Nodal internal forces (Nn, 2) [N / rad] of the stresses s = S - p I at configuration x
+    (``geometry``: its :func:`_geometry`, if already computed)."""
+    dndx, r, w, _ = _geometry(x, model.elements) if geometry is None else geometry
     srr = S[..., 0] - p[:, None]
     szz = S[..., 1] - p[:, None]
     srz = S[..., 2]
@@ -172,9 +176,10 @@ def _forces(model, x, S, p):
     return f.at[model.elements, 0].add(fr).at[model.elements, 1].add(fz)
 
 
-def _velocity_gradient(model, x, v):
-    """In-plane L (E, 4, 2, 2) and hoop rate (E, 4) [1/s] at the Gauss points, and their weights w (E, 4)."""
-    dndx, r, w, _ = _geometry(x, model.elements)
+def _velocity_gradient(model, x, v, geometry=None):
+    """In-plane L (E, 4, 2, 2) and hoop rate (E, 4) [1/s] at the Gauss points, and their weights w (E, 4)
+    (``geometry``: the :func:`_geometry` of x, if already computed)."""
+    dndx, r, w, _ = _geometry(x, model.elements) if geometry is None else geometry
     ve = v[model.elements]  # (E, 4a, 2)
     L = jnp.einsum("eai,egaj->egij", ve, dndx)
     hoop = jnp.einsum("ga,ea->eg", _N, ve[..., 0]) / r
@@ -189,10 +194,11 @@ def volume(model, x):
 def step(model: BarModel, state: BarState) -> BarState:
     """One central-difference step (module docstring); dt from the current configuration."""
     x, v = state.x, state.v
-    rho = model.element_mass / volume(model, x)
-    dt = _stable_dt(model, x, rho)
+    geo = _geometry(x, model.elements)  # each configuration's geometry is computed once
+    V_old = geo[2].sum(axis=1)
+    dt = _stable_dt(model, x, model.element_mass / V_old)
     # kick with the forces of the current stress, drift, boundaries
-    f = _forces(model, x, state.S, state.p)
+    f = _forces(model, x, state.S, state.p, geo)
     v = v + dt * f / model.nodal_mass[:, None]
     v = v.at[:, 0].set(jnp.where(model.axis, 0.0, v[:, 0]))
     x_new = x + dt * v
@@ -201,23 +207,23 @@ def step(model: BarModel, state: BarState) -> BarState:
     v = v.at[:, 1].set(jnp.where(below, (x_new[:, 1] - x[:, 1]) / dt, v[:, 1]))
     # rates at the mid-step configuration
     x_mid = 0.5 * (x + x_new)
-    L, hoop, w_mid = _velocity_gradient(model, x_mid, v)
+    geo_mid = _geometry(x_mid, model.elements)
+    L, hoop, w_mid = _velocity_gradient(model, x_mid, v, geo_mid)
     E = L.shape[0]
     flat = lambda a: a.reshape((E * 4,) + a.shape[2:])  # noqa: E731
     G = model.shear_modulus
     S_trial = strength.jaumann_trial(flat(state.S), flat(L), dt, G, flat(hoop))
-    V_old, V_new = volume(model, x), volume(model, x_new)
+    V_new = volume(model, x_new)
     rho_new = model.element_mass / V_new
     if model.plastic:
-        jc = model.jc
-        S_new, eps_p, _, T, _ = strength.radial_return(S_trial, flat(state.eps_p), flat(state.T), dt, jc,
+        S_new, eps_p, _, T, _ = strength.radial_return(S_trial, flat(state.eps_p), flat(state.T), dt, model.jc,
                                                         rho=jnp.repeat(rho_new, 4))
     else:
         S_new, eps_p, T = S_trial, flat(state.eps_p), flat(state.T)
     S_new = S_new.reshape(E, 4, 4)
     # bulk viscosity and pressure per element
     d_v = (V_new - V_old) / (dt * 0.5 * (V_old + V_new))
-    l_e = jnp.sqrt(jnp.abs(_geometry(x_mid, model.elements)[3].sum(axis=1)))  # sqrt(area): sum_g det J_g
+    l_e = jnp.sqrt(jnp.abs(geo_mid[3].sum(axis=1)))  # sqrt(area): sum_g det J_g
     c_e = _sound_speed(model, rho_new)
     q = jnp.where(d_v < 0.0, rho_new * l_e * (Q_QUADRATIC * l_e * d_v**2 - Q_LINEAR * c_e * d_v), 0.0)
     # energy: deviatoric work with the mid-step deviator, volumetric work with the mid-step pressure
@@ -332,7 +338,7 @@ def _run(material, radius, length, velocity, nr, nz, t_end, samples, cfl):
         total = float(kinetic_energy(model, state) + internal_energy(model, state))
         err = max(err, abs(total - ke0) / ke0)
         times.append(float(state.t))
-        lengths.append(float(jnp.max(state.x[:, 1]) - jnp.min(state.x[:, 1])))
+        lengths.append(measure(state, mesh)[0])
         if not np.all(np.isfinite(np.asarray(state.x))):
             raise FloatingPointError(f"finite-element bar blew up at t = {float(state.t):.3g} s")
     wall = time.perf_counter() - t0
