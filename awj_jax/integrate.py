@@ -130,6 +130,8 @@ def drift(model, state: SimState):
     if state.rates.shift is not None:
         x = x + state.rates.shift
     x = model.domain.wrap(x)
+    parts = _reflect(model, parts, x, k)
+    x = parts.x
     bodies = None
     if state.bodies is not None:
         # the grains: half kick and drift of the bodies, nodes placed rigidly
@@ -140,6 +142,32 @@ def drift(model, state: SimState):
     # interacting; it keeps its mass, and its slot, for the bookkeeping.
     active = parts.active & ~(k & model.domain.outside(x))
     return replace(parts, x=x, active=active), bodies
+
+
+def _reflect(model, parts, x, kinematic):
+    """Particles at the drifted positions ``x`` (N, 2), with those that crossed a symmetry plane reflected.
+
+    A particle j beyond the plane x = 0 (mirror_x) or y = 0 (mirror_y) is where its ghost image would be,
+    and its ghost is inside: swapping them (x_a -> -x_a, v_a -> -v_a, S_xy -> -S_xy; density, energy
+    and the other stress components are even) leaves the mirrored system as it was and keeps the
+    kinetic and internal energy. Without it the particle would leave the box (outflow), as the face
+    particles of a Taylor bar did through the anvil plane. The old rates that the predictor of
+    :func:`finish` applies to it for half a step are not mirrored (an O(dt) error of that one
+    evaluation point; the closing kick uses the new rates).
+    """
+    v = parts.v
+    flip = jnp.zeros(x.shape[0], bool)
+    for axis, on in ((0, model.mirror_x), (1, model.mirror_y)):
+        if on:
+            crossed = kinematic & (x[:, axis] < 0.0)
+            x = x.at[:, axis].set(jnp.where(crossed, -x[:, axis], x[:, axis]))
+            v = v.at[:, axis].set(jnp.where(crossed, -v[:, axis], v[:, axis]))
+            flip = flip ^ crossed
+    parts = replace(parts, x=x, v=v)
+    if parts.solid is not None and (model.mirror_x or model.mirror_y):
+        S = parts.solid.S
+        parts = replace(parts, solid=replace(parts.solid, S=S.at[:, 2].set(jnp.where(flip, -S[:, 2], S[:, 2]))))
+    return parts
 
 
 def finish(model, materials, state: SimState, half, bodies, nbrs) -> SimState:

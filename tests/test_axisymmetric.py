@@ -125,6 +125,44 @@ upper = [{30 * DX}, {10 * DX}]
     assert np.abs(np.asarray(r.dv)).max() < 1e-6
 
 
+def test_a_particle_crossing_a_symmetry_plane_is_reflected_not_lost(x64):
+    """drift swaps a particle that crossed the anvil (y = 0) or the axis (x = 0) with its ghost image:
+    position and normal velocity mirrored, S_xy sign changed, still active (it used to leave the box)."""
+    from awj_jax import integrate
+
+    b = _axi(extra_domain="symmetry_y = true")
+    model, parts = b.model, b.particles
+    x = np.asarray(parts.x)
+    low = int(np.argmin(x[:, 1] + 1e-3 * x[:, 0]))  # bottom row, nearest the axis
+    side = int(np.argmin(x[:, 0] + 1e-3 * np.abs(x[:, 1] - 15 * DX)))  # axis column, mid-height
+    x = x.copy()
+    v = np.zeros_like(x)
+    x[low] = [5 * DX, 0.01 * DX]
+    v[low] = [3.0, -1000.0]
+    x[side] = [0.01 * DX, 15.5 * DX]
+    v[side] = [-1000.0, 2.0]
+    S = np.zeros((parts.n, 4))
+    S[[low, side], 2] = 1.0e6
+    parts = replace(parts, x=jnp.asarray(x), v=jnp.asarray(v), solid=replace(parts.solid, S=jnp.asarray(S)))
+    state = integrate.init_state(model, b.materials, parts, model.search.allocate(parts.x))
+    dt = 3.0e-8  # drifts 0.03 dx: both cross their plane by 0.02 dx
+    state = replace(state, dt=jnp.asarray(dt))
+    half, _ = integrate.drift(model, state)
+    a = np.asarray(state.rates.dv)
+    dS = np.asarray(state.rates.dS)
+    for i, axis in ((low, 1), (side, 0)):
+        v_half = v[i] + 0.5 * dt * a[i]
+        x_free = x[i] + dt * v_half
+        assert x_free[axis] < 0.0  # it did cross
+        mirror = np.ones(2)
+        mirror[axis] = -1.0
+        np.testing.assert_allclose(np.asarray(half.x)[i], mirror * x_free, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(np.asarray(half.v)[i], mirror * v_half, rtol=1e-12)
+        assert float(half.solid.S[i, 2]) == pytest.approx(-(1.0e6 + 0.5 * dt * dS[i, 2]), rel=1e-12)
+        assert bool(half.active[i])
+    assert bool(np.all(np.asarray(half.active)))
+
+
 @pytest.mark.parametrize("domain, msg", [
     ('lower = [1.0e-3, 0.0]\nupper = [0.03, 0.03]\ngeometry = "axisymmetric"', "must be 0"),
     ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\ngeometry = "axisymmetric"\nsymmetry_x = false', "symmetry_x"),

@@ -155,6 +155,10 @@ def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
         "kinetic_energy_left": ke_left,
         "energy_error": float(np.abs(energy - energy[0]).max() / energy[0]),
         "max_plastic_strain": float(np.asarray(res.state.particles.solid.eps_p).max()),
+        # particles thrown out of the box (inactive: outside the measurement and the energy sums); a
+        # bar at rest should lose none
+        "particles_left_box": int(np.sum(~np.asarray(res.state.particles.active))),
+        "mass_left_box_fraction": float(d["mass_outflow"][-1] / np.sum(np.asarray(res.state.particles.mass))),
         "dx_m": scene.discretisation.dx, "precision": scene.discretisation.precision,
     }
     if fem is not None:

@@ -25,8 +25,10 @@ Discretisation (r-z, x = (r, z), per radian)
   mean-dilatation (B-bar) forces equal the fully integrated ones.
 * Nodal forces f_a,r = -sum w_g (s_rr dN_a/dr + s_rz dN_a/dz + s_thth N_a / r_g),
   f_a,z = -sum w_g (s_rz dN_a/dr + s_zz dN_a/dz), with s = S - (p + q) I.
-  Lumped masses M_a = sum rho0 w_g0 N_a. Central differences (leap-frog):
-  v^{n+1/2} = v^{n-1/2} + dt f^n / M, x^{n+1} = x^n + dt v^{n+1/2}.
+  Lumped masses M_a = sum rho0 w_g0 N_a. Central differences (leap-frog) with
+  a variable step: v^{n+1/2} = v^{n-1/2} + (dt^{n-1/2} + dt^{n+1/2}) / 2 f^n / M,
+  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2} (the first kick is a half step; the
+  bar starts unstressed, so it is zero).
 * Axis nodes (r = 0) keep v_r = 0. The anvil z = 0 is rigid and frictionless:
   a node that would cross it is put on it, with the v_z that lands it there;
   it may lift off.
@@ -100,7 +102,7 @@ class BarMesh:
 class BarState:
     """State of the bar. x, v (Nn, 2) [m, m/s] (v at the half step); S (E, 4, 4) deviators [Pa] in the
     (rr, zz, rz, thth) layout; eps_p, T (E, 4) per Gauss point; e (E,) specific internal energy [J/kg];
-    t [s]; steps."""
+    t [s]; dt: the last step [s] (0 before the first); steps."""
 
     x: jnp.ndarray
     v: jnp.ndarray
@@ -110,6 +112,7 @@ class BarState:
     e: jnp.ndarray
     p: jnp.ndarray  # (E,) pressure + bulk viscosity of the last step [Pa]
     t: jnp.ndarray
+    dt: jnp.ndarray
     steps: jnp.ndarray
 
 
@@ -197,9 +200,10 @@ def step(model: BarModel, state: BarState) -> BarState:
     geo = _geometry(x, model.elements)  # each configuration's geometry is computed once
     V_old = geo[2].sum(axis=1)
     dt = _stable_dt(model, x, model.element_mass / V_old)
-    # kick with the forces of the current stress, drift, boundaries
+    # kick with the forces of the current stress over the mean of the two steps (t^n is their junction),
+    # drift, boundaries
     f = _forces(model, x, state.S, state.p, geo)
-    v = v + dt * f / model.nodal_mass[:, None]
+    v = v + 0.5 * (state.dt + dt) * f / model.nodal_mass[:, None]
     v = v.at[:, 0].set(jnp.where(model.axis, 0.0, v[:, 0]))
     x_new = x + dt * v
     below = x_new[:, 1] < 0.0
@@ -238,7 +242,7 @@ def step(model: BarModel, state: BarState) -> BarState:
     e_new = state.e + (dev_work - 0.5 * (p_old + p_pred) * vol_change) / model.element_mass
     p_new = _pressure(model, rho_new, e_new) + q
     return BarState(x=x_new, v=v, S=S_new, eps_p=eps_p.reshape(E, 4), T=T.reshape(E, 4), e=e_new, p=p_new,
-                    t=state.t + dt, steps=state.steps + 1)
+                    t=state.t + dt, dt=dt, steps=state.steps + 1)
 
 
 @jax.jit
@@ -287,7 +291,7 @@ def build(material: Material, radius: float, length: float, velocity: float, nr:
     state = BarState(x=x, v=jnp.zeros_like(x).at[:, 1].set(-velocity), S=jnp.zeros((E, 4, 4), x.dtype),
                      eps_p=jnp.zeros((E, 4), x.dtype), T=jnp.full((E, 4), m.t_room, x.dtype),
                      e=jnp.zeros(E, x.dtype), p=jnp.zeros(E, x.dtype), t=jnp.zeros((), x.dtype),
-                     steps=jnp.zeros((), jnp.int32))
+                     dt=jnp.zeros((), x.dtype), steps=jnp.zeros((), jnp.int32))
     return model, state, mesh
 
 
