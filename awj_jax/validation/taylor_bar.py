@@ -136,6 +136,9 @@ def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
         fem_length, fem_diameter, fem = fem_reference(scene)
         ref = dataclasses.replace(ref, length_mm=1e3 * fem_length, diameter_mm=1e3 * fem_diameter)
     d = res.diagnostics
+    parts = res.state.particles
+    left = ~np.asarray(parts.active)  # particles thrown out of the box: outside the measurement and energy sums
+    mass = np.asarray(parts.mass)
     ke_left = float(d["kinetic"][-1] / d["kinetic"][0])
     energy = d["kinetic"] + d["internal"]
     length_mm, diameter_mm = 1e3 * length, 1e3 * diameter
@@ -154,11 +157,9 @@ def run(overrides=(), ref: TaylorReference = COPPER_146) -> CaseResult:
         "diameter_error": diameter_error, "diameter_tolerance": DIAMETER_TOLERANCE,
         "kinetic_energy_left": ke_left,
         "energy_error": float(np.abs(energy - energy[0]).max() / energy[0]),
-        "max_plastic_strain": float(np.asarray(res.state.particles.solid.eps_p).max()),
-        # particles thrown out of the box (inactive: outside the measurement and the energy sums); a
-        # bar at rest should lose none
-        "particles_left_box": int(np.sum(~np.asarray(res.state.particles.active))),
-        "mass_left_box_fraction": float(d["mass_outflow"][-1] / np.sum(np.asarray(res.state.particles.mass))),
+        "max_plastic_strain": float(np.asarray(parts.solid.eps_p).max()),
+        "particles_left_box": int(left.sum()),  # a bar at rest should lose none
+        "mass_left_box_fraction": float(mass[left].sum() / mass.sum()),
         "dx_m": scene.discretisation.dx, "precision": scene.discretisation.precision,
     }
     if fem is not None:

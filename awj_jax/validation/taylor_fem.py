@@ -197,7 +197,9 @@ def volume(model, x):
 def step(model: BarModel, state: BarState) -> BarState:
     """One central-difference step (module docstring); dt from the current configuration."""
     x, v = state.x, state.v
-    geo = _geometry(x, model.elements)  # each configuration's geometry is computed once
+    # the start and mid-step geometries are computed once each here; the end configuration's volume
+    # (V_new below) is taken again, with the rest of its geometry, at the next step's start
+    geo = _geometry(x, model.elements)
     V_old = geo[2].sum(axis=1)
     dt = _stable_dt(model, x, model.element_mass / V_old)
     # kick with the forces of the current stress over the mean of the two steps (t^n is their junction),
