@@ -167,6 +167,10 @@ def _cmd_run(args) -> int:
         first = res.failures[0]
         print(f"  {res.n_failed} particles failed (Johnson-Cook damage D >= 1; they carry compression only), "
               f"the first at t = {first['time']:.4g} s (step {first['step']})")
+    blocked = d.get("inflow_blocked_grains", [])
+    if len(blocked) and int(blocked[-1]) > 0:
+        print(f"  warning: {int(blocked[-1])} grains of the stream were dropped at the inlet (a grain slowed near it "
+              "was in the way); give the jet a longer free path above the target (domain.upper)", file=sys.stderr)
     print(f"  wrote {out} and {out.with_suffix('.xdmf')}")
     written = {out, out.with_suffix(".xdmf")}
     if found.get("kerf"):

@@ -25,7 +25,12 @@ change and no Python loop over steps or particles:
   A grain of the stream waits (a rigid body moving at v, no nodes) until its centre is below ``entry`` (its
   circumscribed disc dx/2 below the band: the band's water, held at v, would squeeze a grain in it against
   anything that slows it); the water is not fed within the clearance of its polygon meanwhile, so it moves
-  in a hole of the jet. Then it takes a free node slot (:func:`_grains_enter`) and its nodes become active.
+  in a hole of the jet. Then it takes a free node slot (:func:`_grains_enter`) and its nodes become active,
+  unless its circumscribed disc is within the contact support of a grain already in the box (one slowed
+  near the inlet by the target's stagnation flow): it would start inside that grain, with a contact force
+  beyond any time step (the default cutting-long blew up that way at t = 1.48 us). Such a grain is dropped,
+  never fed (``inflow_blocked_grains`` counts them and the run warns); ``inflow_grain_mass``, the grain
+  mass delivered, counts only the grains that entered.
   Mass, momentum and energy fed are summed as they enter:
 
       M_fed = sum m_i (particles: fluid and grain nodes),   P_fed = sum m_i v + sum_b M_b v,
@@ -45,8 +50,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from awj_jax.kernels import SUPPORT
 from awj_jax.physics import rigid as rigid_lib
 from awj_jax.pytree import replace
+from awj_jax.safe_math import safe_norm
 from awj_jax.state import InflowState
 
 
@@ -116,7 +123,7 @@ def initial_state(model, parts, bodies, waiting, force) -> InflowState:
     return InflowState(rows=i0, waiting=waiting, force=force.astype(dtype), impulse=zero(2), work=zero(), mass=zero(),
                        momentum=zero(2), kinetic=zero(), internal=zero(), grains=i0, grain_mass=zero(),
                        recycled_mass=zero(), recycled_momentum=zero(2), recycled_kinetic=zero(),
-                       recycled_internal=zero(), missing=i0, missing_grains=i0, node_pid0=pid0)
+                       recycled_internal=zero(), missing=i0, missing_grains=i0, blocked_grains=i0, node_pid0=pid0)
 
 
 def account(model, params, inflow: InflowState, force, dt) -> InflowState:
@@ -219,6 +226,7 @@ def feed(model, params, inflow: InflowState, parts, rates, bodies, time):
         kinetic = kinetic + enter["kinetic"]
         out["recycled_mass"] = out["recycled_mass"] + enter["recycled_mass"]
         out["missing_grains"] = inflow.missing_grains + enter["missing"]
+        out["blocked_grains"] = inflow.blocked_grains + enter["blocked"]
         grains = grains + enter["count"]
         grain_mass = grain_mass + enter["grain_mass"]
         waiting = waiting & ~enter["entered"]
@@ -249,7 +257,11 @@ def _grains_enter(model, inflow, parts, rates, bodies, rho0, p0, c0, e0):
     free = jnp.nonzero(live == 0, size=per_step, fill_value=n_sets)[0]
     want = inflow.waiting & (bodies.X[:, 1] <= inlet.entry)
     cand = jnp.nonzero(want, size=per_step, fill_value=g)[0]
-    go = (cand < g) & (free < n_sets)
+    # A grain due whose circumscribed disc comes within the contact support of a grain in the box (one slowed
+    # near the inlet) would start inside it, with a contact force no time step resolves: it is dropped.
+    clear = _clearance(model, parts, bodies.X[jnp.minimum(cand, g - 1)])
+    blocked = (cand < g) & (clear < 0.0)
+    go = (cand < g) & (free < n_sets) & ~blocked
     owner = jnp.full((n_sets + 1,), -1, jnp.int32).at[jnp.where(go, free, n_sets)].set(
         jnp.where(go, cand, -1).astype(jnp.int32))
     owner = owner.at[n_sets].set(-1)
@@ -268,13 +280,29 @@ def _grains_enter(model, inflow, parts, rates, bodies, rho0, p0, c0, e0):
     parts = rigid_lib.place_nodes(model, parts, bodies)
     rates = replace(rates, dv=where(rates.dv, 0.0), drho=where(rates.drho, 0.0), de=where(rates.de, 0.0))
     entered = jnp.zeros((g + 1,), bool).at[jnp.where(go, cand, g)].set(True)[:g]
+    dropped = jnp.zeros((g + 1,), bool).at[jnp.where(blocked, cand, g)].set(True)[:g]
+    # a dropped grain stays weightless (waiting) and is parked at rest far above the box: never due again
+    park = jnp.stack([bodies.X[:, 0], jnp.full((g,), 1e3 * (inlet.entry + inlet.radius + 1.0), dtype)], axis=1)
+    bodies = replace(bodies, X=jnp.where(dropped[:, None], park, bodies.X),
+                     V=jnp.where(dropped[:, None], 0.0, bodies.V), omega=jnp.where(dropped, 0.0, bodies.omega))
     big = jnp.where(entered, bodies.mass, 0.0)
     sums = dict(entered=entered, mass=jnp.sum(m_new), momentum=jnp.sum(big[:, None] * bodies.V, axis=0),
                 kinetic=0.5 * jnp.sum(big * jnp.sum(bodies.V ** 2, axis=1)
                                       + jnp.where(entered, bodies.inertia, 0.0) * bodies.omega ** 2),
                 count=jnp.sum(entered, dtype=jnp.int32), grain_mass=jnp.sum(big), recycled_mass=recycled_mass,
-                missing=jnp.sum(want, dtype=jnp.int32) - jnp.sum(go, dtype=jnp.int32))
+                missing=jnp.sum(want, dtype=jnp.int32) - jnp.sum(go | blocked, dtype=jnp.int32),
+                blocked=jnp.sum(blocked, dtype=jnp.int32))
     return parts, rates, bodies, sums
+
+
+def _clearance(model, parts, centres):
+    """(P,) gap [m] between the circumscribed discs of stream grains at ``centres`` (P, 2) and the contact
+    reach of the active rigid nodes in the box: min_k |x_k - X| - r_c - 2 h_c (negative: within contact)."""
+    nodes = parts.rigid & parts.active
+    d = parts.x[None, :, :] - centres[:, None, :]  # (P, N, 2)
+    far = jnp.asarray(jnp.finfo(parts.x.dtype).max / 4, parts.x.dtype)
+    r = jnp.where(nodes[None, :], safe_norm(d, axis=-1), far)
+    return jnp.min(r, axis=1) - model.inflow.radius - SUPPORT * model.contact_h
 
 
 def present_bodies(bodies, inflow: InflowState):
@@ -288,6 +316,6 @@ def books(inflow: InflowState) -> dict:
     return {"inflow_mass": inflow.mass, "inflow_px": inflow.momentum[0], "inflow_py": inflow.momentum[1],
             "inflow_kinetic": inflow.kinetic, "inflow_internal": inflow.internal, "inflow_grains": inflow.grains,
             "inflow_grain_mass": inflow.grain_mass, "inflow_rows": inflow.rows, "inflow_missing": inflow.missing,
-            "inflow_missing_grains": inflow.missing_grains,
+            "inflow_missing_grains": inflow.missing_grains, "inflow_blocked_grains": inflow.blocked_grains,
             "inlet_fx": inflow.force[0], "inlet_fy": inflow.force[1], "inlet_impulse_x": inflow.impulse[0],
             "inlet_impulse_y": inflow.impulse[1], "inlet_work": inflow.work}

@@ -27,6 +27,7 @@ UNITS = {"x": "m", "v": "m/s", "rho": "kg/m^3", "e": "J/kg", "p": "Pa", "c": "m/
          "clamp_fx": "N/m", "clamp_fy": "N/m", "contact": "J/m", "inflow_mass": "kg/m", "inflow_px": "kg/s",
          "inflow_py": "kg/s", "inflow_kinetic": "J/m", "inflow_internal": "J/m", "inflow_grains": "1",
          "inflow_grain_mass": "kg/m", "inflow_rows": "1", "inflow_missing": "1", "inflow_missing_grains": "1",
+         "inflow_blocked_grains": "1",
          "inlet_fx": "N/m", "inlet_fy": "N/m", "inlet_impulse_x": "N s/m", "inlet_impulse_y": "N s/m",
          "inlet_work": "J/m"}
 

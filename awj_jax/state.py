@@ -192,6 +192,9 @@ class InflowState:
                      again (the outflow books of slots in use again)
     missing     ()   int32 fluid particles that found no free slot (a reserve too small)
     missing_grains () int32 grain-steps a grain due waited for a free node slot (too few inflow.grain_slots)
+    blocked_grains () int32 grains dropped at the inlet: when due, their circumscribed disc came within the
+                     contact support of a grain already in the box (a grain slowed near the inlet); they are
+                     never fed (not in ``grains`` or ``grain_mass``)
     node_pid0   ()   int32 particle id of the first node row of the stream's node slots
     """
 
@@ -212,6 +215,7 @@ class InflowState:
     recycled_internal: jax.Array
     missing: jax.Array
     missing_grains: jax.Array
+    blocked_grains: jax.Array
     node_pid0: jax.Array
 
 

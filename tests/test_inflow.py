@@ -137,6 +137,44 @@ def test_grains_enter_as_their_layout_says(fed_run):
     assert int(d["inflow_grains"][-1]) >= 1 and in_box >= 1
 
 
+def test_a_grain_due_next_to_a_grain_in_the_box_is_dropped_not_fed(fed_run):
+    """The stream's waiting grain is put just below the entry line. With the grain in the box held within the
+    contact support of its disc (slowed near the inlet), it is dropped: not fed, counted, parked at rest far
+    above the box and weightless (still waiting), its node slot left inactive. With that grain away it enters."""
+    from awj_jax.inflow import feed
+    from awj_jax.kernels import SUPPORT
+    from awj_jax.physics import rigid as rigid_lib
+    from awj_jax.pytree import replace
+
+    scene, prep, state0, res = fed_run
+    model, params = prep.built.model, prep.built.params
+    inlet = model.inflow
+    waiting = np.asarray(state0.inflow.waiting)
+    new, old = int(np.flatnonzero(waiting)[0]), int(np.flatnonzero(~waiting)[0])
+    X = np.asarray(state0.bodies.X).copy()
+    X[new] = [0.0, inlet.entry - 0.1 * model.dx]
+    reach = inlet.radius + SUPPORT * model.contact_h
+
+    def fed_with_the_box_grain_at(y):
+        X[old] = [0.0, y]
+        bodies = replace(state0.bodies, X=jax.numpy.asarray(X))
+        parts = rigid_lib.place_nodes(model, state0.particles, bodies)
+        p, _, b, inflow = feed(model, params, state0.inflow, parts, state0.rates, bodies, state0.time)
+        slot = np.asarray(p.body) == new
+        return p, b, inflow, slot
+
+    arms = np.asarray(rigid_lib.node_arm(state0.particles, state0.bodies))[np.asarray(state0.particles.body) == old]
+    top = float(np.max(arms[:, 1]))  # the box grain's highest node above its centre
+    p, b, inflow, slot = fed_with_the_box_grain_at(X[new, 1] - 0.5 * reach - top)  # that node within reach
+    assert int(inflow.blocked_grains) == 1 and int(inflow.grains) == 0
+    assert bool(inflow.waiting[new]) and not slot.any()  # not fed: no node carries its body id
+    assert float(b.X[new, 1]) > 100.0 * scene.domain.upper[1] and float(np.abs(b.V[new]).max()) == 0.0
+    assert float(inflow.grain_mass) == 0.0
+    p, b, inflow, slot = fed_with_the_box_grain_at(X[new, 1] - 2.0 * reach - top)  # every node beyond reach
+    assert int(inflow.blocked_grains) == 0 and int(inflow.grains) == 1 and slot.any()
+    assert not bool(inflow.waiting[new]) and np.asarray(p.active)[slot].all()
+
+
 def _stream(scene, seed):
     from awj_jax.scene import grain_layout_params
 
