@@ -105,7 +105,8 @@ def resolve_row_block(requested: int) -> int:
 
 def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: MaterialTable | None = None,
                 has_clamps: bool = False, contact: bool = False, contact_moduli: tuple[int, ...] = (),
-                contact_grain_modulus: float = 0.0, n_nodes: int = 0, inlet: Inlet | None = None) -> Model:
+                contact_grain_modulus: float = 0.0, n_nodes: int = 0, inlet: Inlet | None = None,
+                n_plastic: int = 0) -> Model:
     """The static half of ``scene``: which terms compile, and the discretisation."""
     n = scene.numerics
     h = scene.h
@@ -149,7 +150,20 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         n_nodes=int(n_nodes),
         node_acceleration=bool(n.node_acceleration),
         inflow=inlet,
+        plastic_rows=plastic_rows(n_plastic),
     )
+
+
+PLASTIC_ROWS_MIN = 512  # below this many plastic particles the radial return runs over all rows
+
+
+def plastic_rows(n_plastic: int) -> int:
+    """Rows of the compacted radial return for a scene with ``n_plastic`` Johnson-Cook particles: an eighth of
+    them (rounded up to 64), or 0 (no compaction) for fewer than PLASTIC_ROWS_MIN. A cut has a few percent of
+    its target at yield at a time; a Taylor bar at impact has all of it and runs the full return then."""
+    if n_plastic < PLASTIC_ROWS_MIN:
+        return 0
+    return int(-(-n_plastic // 8 // 64) * 64) or 64
 
 
 def build_params(scene: Scene, table: MaterialTable, contact_stiffness: float = 0.0) -> Params:
@@ -262,7 +276,8 @@ def build(scene: Scene, layouts=None) -> Built:
     contact, moduli, grain_modulus, stiffness = _contact_settings(scene, mats, wall, mat, body)
     model = build_model(scene, has_walls=bool(wall.any()), n_particles=n, materials=table,
                         has_clamps=bool(clamp.any()), contact=contact, contact_moduli=moduli,
-                        contact_grain_modulus=grain_modulus, n_nodes=int((body >= 0).sum()), inlet=inlet)
+                        contact_grain_modulus=grain_modulus, n_nodes=int((body >= 0).sum()), inlet=inlet,
+                        n_plastic=int(np.asarray(table.plastic, bool)[mat].sum()) if table.plastic else 0)
     params = build_params(scene, table, stiffness)
 
     def f(a):

@@ -113,6 +113,42 @@ upper = [1.4e-3, 1.4e-3]
     assert a < 1e-9 * scale
 
 
+@pytest.mark.parametrize("rows,path", [(None, "compact"), (8, "full")])
+def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path):
+    """end_of_step over the rows at or near yield only (Model.plastic_rows) gives what the return over every row
+    gives: the same S, eps_p, eps_dot_p, T, damage, failed, to round-off; with more candidates than rows it
+    takes the full return. A 24 x 24 TC4 box, 40 rows pushed 60 % past the yield surface, some just below it."""
+    import dataclasses
+
+    from awj_jax.physics import solid as solid_lib
+
+    prep = prepare(parse_scene(solid_box_toml(n=24)))
+    model, mats = prep.built.model, prep.built.params.materials
+    assert model.plastic_rows == 128  # 576 plastic particles: an eighth, rounded up to 64
+    p = prep.built.particles
+    jc = solid_lib._gather(mats.jc, p.mat)
+    sy = strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc)
+    rng = np.random.default_rng(1)
+    direction = rng.standard_normal((p.n, 4))
+    direction[:, 3] = -direction[:, 0] - direction[:, 1]  # traceless
+    S = direction / np.asarray(strength.von_mises(jnp.asarray(direction)))[:, None]  # unit von Mises stress
+    level = np.full(p.n, 0.5)
+    level[:40], level[40:60] = 1.6, 0.9995  # plastic; within the candidates' margin, elastic
+    q = replace(p, solid=replace(p.solid, S=jnp.asarray(S * (level * np.asarray(sy))[:, None]),
+                                 eps_p=jnp.asarray(rng.uniform(0.0, 0.3, p.n))))
+    compact = model if rows is None else dataclasses.replace(model, plastic_rows=rows)
+    cand = int(np.sum(level > 1.0 - solid_lib.YIELD_MARGIN))
+    assert (cand <= compact.plastic_rows) == (path == "compact")
+    dt = 2e-9
+    a = solid_lib.end_of_step(compact, mats, q, dt).solid
+    b = solid_lib.end_of_step(dataclasses.replace(model, plastic_rows=0), mats, q, dt).solid
+    assert float(jnp.max(a.eps_p - q.solid.eps_p)) > 0.0 and int(jnp.sum(a.eps_p > q.solid.eps_p)) == 40
+    for name in ("S", "eps_p", "eps_dot_p", "T", "damage"):
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13 * np.abs(y).max(), err_msg=name)
+    assert np.array_equal(np.asarray(a.failed), np.asarray(b.failed))
+
+
 def test_failed_particles_carry_compression_only(x64):
     """Failed particles stay in the sums with S = 0 and p >= 0: in tension they push nothing, compressed
     they push back like the rest."""
