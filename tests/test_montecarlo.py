@@ -268,7 +268,8 @@ def _finish_and_compare(run, env, ref, out, ckpt) -> int:
     return _assert_bitwise(ref, out)
 
 
-@pytest.mark.slow  # ~3 min on 2 cores (three fresh processes); the run's kill test (test_rollout) stays in CI
+# In CI: three fresh processes, ~3 min on 2 cores, each bounded (the reference and the resume by a 600 s
+# subprocess timeout, the wait for the kill by 300 s); the kills in the first batch and mid-write are -m slow.
 def test_sigkill_mid_run_then_resume_is_bitwise(mc_kill_setup):
     """SIGKILL `awj montecarlo` in its second batch, just after that batch's first checkpoint (the first two
     seeds done); the file and the checkpoint open, and the resumed run (whose first batch is the original's
