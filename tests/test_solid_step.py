@@ -147,6 +147,16 @@ def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13 * np.abs(y).max(), err_msg=name)
     assert np.array_equal(np.asarray(a.failed), np.asarray(b.failed))
+    # and its derivatives with respect to the material table (the implicit-function gradient of the return)
+    import jax
+
+    def loss(m):
+        return lambda table: jnp.sum(solid_lib.end_of_step(m, table, q, dt).solid.eps_p)
+    ga = jax.tree_util.tree_leaves(jax.grad(loss(compact))(mats))
+    gb = jax.tree_util.tree_leaves(jax.grad(loss(dataclasses.replace(model, plastic_rows=0)))(mats))
+    assert any(float(jnp.abs(x).max()) > 0.0 for x in gb)
+    for x, y in zip(ga, gb):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-10, atol=1e-12 * float(jnp.abs(y).max()))
 
 
 def test_failed_particles_carry_compression_only(x64):
