@@ -22,12 +22,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import tomllib
 import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Literal
-
-import tomllib
 
 from awj_jax.materials import Material
 from awj_jax.schema import ConfigError, apply_overrides, dumps_toml, load, spec, to_dict

@@ -3,7 +3,7 @@
 Scene dataclasses declare their fields with :func:`spec`, which attaches documentation and
 validation metadata to an ordinary ``dataclasses.field``.  :func:`load` builds such a dataclass
 from a dict, checking types, ranges and choices and naming the full dotted path of any bad value
-(``bodies[1].velocity[0]``).  :func:`to_dict` and :func:`dumps_toml` go the other way, and
+(``blocks[1].velocity[0]``).  :func:`to_dict` and :func:`dumps_toml` go the other way, and
 :func:`parse_override` / :func:`apply_overrides` implement ``KEY=VALUE`` command-line overrides.
 
 Supported field annotations: ``bool``, ``int``, ``float``, ``str``, ``Literal[...]``,
@@ -19,11 +19,10 @@ import difflib
 import json
 import math
 import re
+import tomllib
 import types
 import typing
 from typing import Any, Literal
-
-import tomllib
 
 MISSING = dataclasses.MISSING
 _NONE = type(None)
@@ -33,7 +32,7 @@ _BARE_WORD = re.compile(r"[^\s\"'\[\]{},=#]+")
 
 
 class ConfigError(ValueError):
-    """Raised for bad input; message names the full dotted field path (e.g. 'bodies[1].velocity[0]'),
+    """Raised for bad input; message names the full dotted field path (e.g. 'blocks[1].velocity[0]'),
     the value given, and the allowed range/choices/type."""
 
 
@@ -319,14 +318,14 @@ def _format_path(keys) -> str:
 
 
 def parse_override(text: str) -> tuple[list[str | int], object]:
-    """Parse a CLI override ``'a.b.c=VALUE'`` or ``'bodies[1].velocity=[170.0, 0.0]'``.
+    """Parse a CLI override ``'a.b.c=VALUE'`` or ``'blocks[1].velocity=[170.0, 0.0]'``.
 
     VALUE is parsed as a TOML value (``1e-3``, ``true``, ``"str"``, ``[1, 2]``); a bare word that
     is not valid TOML is taken as a string (``kernel=wendland``).  Returns ``(key_path, value)``.
     """
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
-    usage = "expected KEY=VALUE, e.g. 'time.t_end=1e-3' or 'bodies[1].velocity=[170.0, 0.0]'"
+    usage = "expected KEY=VALUE, e.g. 'time.t_end=1e-3' or 'blocks[1].velocity=[170.0, 0.0]'"
     if not sep or not key:
         raise ConfigError(f"malformed override {text!r}: {usage}")
     path: list[str | int] = []

@@ -12,9 +12,9 @@ import contextlib
 import io
 import json
 import math
+import tomllib
 
 import pytest
-import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import copy
 import math
 import re
+import tomllib
 from dataclasses import dataclass
 from typing import Literal
 
 import pytest
-import tomllib
 
 from awj_jax.schema import (
     ConfigError,

@@ -15,10 +15,9 @@ coordinate u (space.py): the optimiser never leaves [lower, upper].
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 from pathlib import Path
 from typing import Literal
-
-import tomllib
 
 from awj_jax.schema import ConfigError, apply_overrides, load, spec
 

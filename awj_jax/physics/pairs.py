@@ -27,11 +27,11 @@ class Pairs:
     """Geometry of the neighbour pairs of a block of B rows (B = N: all).
 
     i       (B,) int     row particle index
-    j       (N, K) int   neighbour index (clamped to a valid row where masked)
-    mask    (N, K) bool  real pair, both partners active
-    dx, dy  (N, K)       components of x_i - x_j [m]
-    r2      (N, K)       |x_ij|^2 [m^2]
-    f       (N, K)       (1/r) dW/dr [1/m^4], zero beyond the support
+    j       (B, K) int   neighbour index (clamped to a valid row where masked)
+    mask    (B, K) bool  real pair, both partners active
+    dx, dy  (B, K)       components of x_i - x_j [m]
+    r2      (B, K)       |x_ij|^2 [m^2]
+    f       (B, K)       (1/r) dW/dr [1/m^4], zero beyond the support
     """
 
     i: jax.Array
@@ -43,7 +43,7 @@ class Pairs:
     f: jax.Array
 
     def gather(self, a):
-        """Neighbour values a[j] of a per-particle array (N,) -> (N, K)."""
+        """Neighbour values a[j] of a per-particle array (N,) -> (B, K)."""
         return a[self.j]
 
     def own(self, a):
