@@ -186,7 +186,7 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
         return jax.jit(lambda p, i: fluid.rates(m, params, p, i, accel)[0])
     record("rates", timed(rates_of(model), predicted, idx, repeats=repeats))
     for term in TOGGLES:
-        if getattr(model, term):
+        if getattr(model, term) and (term != "artificial_stress" or model.solids):  # a solids-only term
             m = dataclasses.replace(model, **{term: False})
             record(f"rates_minus_{term}", ph["rates"] / 1e3 - timed(rates_of(m), predicted, idx, repeats=repeats))
     if model.rigid and not model.walls:
@@ -253,6 +253,7 @@ def step_point(scene_arg: str, steps: int, warm_chunks: int) -> dict:
     chunks to settle the list, then ``steps`` steps timed (timing.warm_then_time: a pass in which the list grew
     is rerun)."""
     import tomllib
+
     from timing import warm_then_time
 
     from awj_jax.config import parse_scene, scene_text
@@ -277,10 +278,10 @@ def lever_point(scene_arg: str, changes: dict, steps: int, rounds: int, warm_chu
     or on), in one process: the two compiled chunks of ``steps`` steps alternate for ``rounds`` rounds from the
     same warm state, so both see the same machine; the least per step of each is kept, with the spread."""
     import dataclasses
+    import tomllib
 
     import jax
     import jax.numpy as jnp
-    import tomllib
 
     from awj_jax.config import parse_scene, scene_text
     from awj_jax.rollout import advance
