@@ -15,6 +15,7 @@ exponent's 95 % interval (Student t on the regression, and a bootstrap over seed
 
     python benchmarks/erosion.py [--speeds 170 300 450 600 900] [--seeds 3] [--grains 6] [--work runs/erosion]
     python benchmarks/erosion.py --quick      # 2 speeds, 1 seed, 2 grains: a smoke test of the script
+    python benchmarks/erosion.py --replot     # the figure again from results/erosion.json
 
 The Monte Carlo files stay in --work; a rerun resumes them (finished seeds are not run again).
 """
@@ -104,15 +105,27 @@ def plot(result, path: Path):
 
     fig = Figure(figsize=(6.4, 4.4), layout="constrained")
     ax = fig.add_subplot()
+    positive = [x for r in result["speeds"] for x in r["erosion_ratio"]["per_seed"] if x > 0]
+    floor = 0.3 * min(positive) if positive else 1e-3  # the axis' lower end: intervals reaching 0 stop there
+    labelled = set()
+
+    def once(label):
+        if label in labelled:
+            return None
+        labelled.add(label)
+        return label
+
     for row in result["speeds"]:
         v = row["speed_m_s"]
         vals = np.asarray(row["erosion_ratio"]["per_seed"], float)
         ax.scatter(np.full(len(vals), v), np.where(vals > 0, vals, np.nan), color="C0", s=14, alpha=0.6,
-                   label="seeds" if row is result["speeds"][0] else None)
+                   label=once("seeds"))
         m, lo, hi = (row["erosion_ratio"][k] for k in ("mean", "ci95_low", "ci95_high"))
         if m > 0:
-            ax.errorbar([v], [m], yerr=[[m - max(lo, 1e-12 * m)], [hi - m]], fmt="o", color="C1", capsize=3,
-                        label="mean, 95 % interval" if row is result["speeds"][0] else None)
+            ax.errorbar([v], [m], yerr=[[m - max(lo, floor)], [hi - m]], fmt="o", color="C1", capsize=3,
+                        label=once("mean, 95 % interval (clipped at the axis)"))
+        else:
+            ax.scatter([v], [floor], marker="v", color="k", s=30, label=once("no erosion in any seed"))
     fit = result.get("fit")
     if fit and math.isfinite(fit.get("n", math.nan)):
         vs = np.geomspace(min(r["speed_m_s"] for r in result["speeds"]), max(r["speed_m_s"] for r in result["speeds"]))
@@ -122,6 +135,7 @@ def plot(result, path: Path):
         e0 = fit["a"] * v0 ** fit["n"]
         for n_ref, style in ((2.0, ":"), (3.0, "--")):
             ax.plot(vs, e0 * (vs / v0) ** n_ref, color="0.5", ls=style, lw=1, label=f"v^{n_ref:.0f} (literature range)")
+    ax.set_ylim(bottom=0.8 * floor)
     ax.set(xscale="log", yscale="log", xlabel="jet and grain speed v [m/s]",
            ylabel="removed target mass / delivered grain mass", title="cutting-long: erosion against speed")
     ax.legend(fontsize="small")
@@ -137,7 +151,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(RESULTS / "erosion.json"))
     ap.add_argument("--no-control", action="store_true", help="skip the water-only control")
     ap.add_argument("--quick", action="store_true", help="smoke test: 2 speeds, 1 seed, 2 grains")
+    ap.add_argument("--replot", action="store_true", help="redraw the figure from an existing --out JSON")
     args = ap.parse_args(argv)
+    if args.replot:
+        out = Path(args.out)
+        plot(json.loads(out.read_text()), out.with_suffix(".png"))
+        print(f"wrote {out.with_suffix('.png')}")
+        return 0
     if args.quick:
         args.speeds, args.seeds, args.grains = [600.0, 900.0], 1, 2
     from awj_jax.erosion import monte_carlo_rates
