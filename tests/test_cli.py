@@ -1,6 +1,7 @@
 """The ``awj`` command: bad input gets one line and exit code 2, never a traceback (the regression table of the
 reliability issue), before JAX loads; output files are checked before anything is compiled."""
 
+import json
 import subprocess
 import sys
 
@@ -115,6 +116,24 @@ def test_bad_input_table_in_a_subprocess(case, argv, fragment, bad_files):
                        text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and fragment in p.stderr
+
+
+def test_a_blow_up_exits_3_with_its_report_and_keeps_the_partial_file(tmp_path, capsys):
+    """A forced time step 6x the CFL limit blows the water hammer up: `awj run` stops with a guard's report,
+    exit code 3, two lines on stderr (the message and the JSON report), no traceback; the run's partial file
+    opens, with the snapshots written before the stop."""
+    out = tmp_path / "o.h5"
+    rc = main(["run", WH, "--set", "time.dt=1.4e-8", "--force", "--quiet", "--no-plots", "--out", str(out)])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert rc == 3, err
+    assert "Traceback" not in err and len(lines) == 2 and "the run stopped" in lines[0]
+    report = json.loads(lines[1].split("report: ", 1)[1])
+    assert report["guard"] in ("energy", "outflow") or "nonfinite_particle_ids" in report, report
+    partial = out.with_name(out.name + ".partial")
+    kept = partial if partial.exists() else out
+    with h5py.File(kept, "r") as f:  # opens
+        assert len(f["snapshots"]) >= 1
 
 
 def test_a_config_error_is_reported_before_jax_loads():
