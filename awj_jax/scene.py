@@ -163,7 +163,7 @@ def plastic_rows(n_plastic: int) -> int:
     its target at yield at a time; a Taylor bar at impact has all of it and runs the full return then."""
     if n_plastic < PLASTIC_ROWS_MIN:
         return 0
-    return int(-(-n_plastic // 8 // 64) * 64) or 64
+    return 64 * -(-n_plastic // (8 * 64))
 
 
 def build_params(scene: Scene, table: MaterialTable, contact_stiffness: float = 0.0) -> Params:
