@@ -59,11 +59,11 @@ TOGGLES = ("contact", "artificial_stress", "interfaces", "av_balsara", "artifici
            "shifting", "viscosity", "gradient_correction")
 
 
-def timed(fn, *args, repeats: int) -> float:
+def timed(fn, *args, repeats: int, spread: list | None = None) -> float:
     """Least wall time [s] of ``repeats`` calls of ``fn(*args)`` (jitted; one warm-up call compiles it).
 
     The least, not the median: on a shared virtual machine the spread between calls is +-20 %, all of it
-    from other work; the least is the phase's own cost (the median is kept in ``SPREAD``)."""
+    from other work; the least is the phase's own cost (median / least is appended to ``spread``)."""
     import jax
 
     jax.block_until_ready(fn(*args))
@@ -72,23 +72,24 @@ def timed(fn, *args, repeats: int) -> float:
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
         times.append(time.perf_counter() - t0)
-    SPREAD.append(statistics.median(times) / min(times))
+    if spread is not None:
+        spread.append(statistics.median(times) / min(times))
     return min(times)
 
 
-SPREAD: list[float] = []  # median / least of each timed phase
-
-
-def scene_of(name: str, tg_particles: int):
+def scene_of(name: str, tg_particles: int = 0):
+    """A built-in scene or a scene TOML file (``name`` ending in .toml), without snapshots; ``taylor-green``
+    refined to about ``tg_particles`` particles when that is > 0."""
     import tomllib
 
     from awj_jax.config import parse_scene, scene_text
     from awj_jax.schema import dumps_toml
 
-    data = tomllib.loads(scene_text(name))
+    text = Path(name).read_text() if name.endswith(".toml") else scene_text(name)
+    data = tomllib.loads(text)
     data["time"]["snapshots"] = 0
     scene = parse_scene(dumps_toml(data))
-    if name == "taylor-green":
+    if name == "taylor-green" and tg_particles > 0:
         from awj_jax.scene import build
 
         n0 = int(build(scene).particles.n)
@@ -112,6 +113,10 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     from awj_jax.simulate import prepare
 
     scene = scene_of(name, tg_particles)
+    spread: list[float] = []  # median / least of each timed phase
+
+    def clock(fn, *args, repeats: int) -> float:
+        return timed(fn, *args, repeats=repeats, spread=spread)
     prep = prepare(scene)
     runner, model, params = prep.runner, prep.built.model, prep.built.params
     chunk = runner.chunk_steps
@@ -136,7 +141,7 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
 
     # -- the whole step ---------------------------------------------------------------------------------
     steps = max(10, chunk // 2)
-    record("step", timed(lambda s, nb: advance(model, params, s, nb, steps, t_end), state, nbrs,
+    record("step", clock(lambda s, nb: advance(model, params, s, nb, steps, t_end), state, nbrs,
                          repeats=max(3, repeats // 5)) / steps)
 
     @jax.jit
@@ -144,18 +149,18 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
         def one(c, _):
             return integrate.step(model, params, *c), None
         return jax.lax.scan(one, (s, nb), None, length=steps)[0]
-    record("step_no_diagnostics", timed(bare, state, nbrs, repeats=max(3, repeats // 5)) / steps)
+    record("step_no_diagnostics", clock(bare, state, nbrs, repeats=max(3, repeats // 5)) / steps)
 
     # -- drift and the neighbour list -------------------------------------------------------------------
     drift = jax.jit(lambda s: integrate.drift(model, s))
-    record("drift", timed(drift, state, repeats=repeats))
+    record("drift", clock(drift, state, repeats=repeats))
     half, bodies = drift(state)
     search = model.search
     upd = jax.jit(lambda x, nb, a: search.update(x, nb, a))
     fresh = search.rebuild(state.particles.x, nbrs, active=state.particles.active)
-    record("neighbour_update", timed(upd, state.particles.x, fresh, state.particles.active, repeats=repeats))
+    record("neighbour_update", clock(upd, state.particles.x, fresh, state.particles.active, repeats=repeats))
     reb = jax.jit(lambda x, nb, a: search.rebuild(x, nb, active=a))
-    record("neighbour_rebuild", timed(reb, state.particles.x, nbrs, state.particles.active, repeats=repeats))
+    record("neighbour_rebuild", clock(reb, state.particles.x, nbrs, state.particles.active, repeats=repeats))
 
     @jax.jit
     def count_rebuilds(s, nb):
@@ -178,31 +183,31 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     inter = predicted.interacting
     geometry = jax.jit(lambda p, i: map_rows(model.row_block, lambda ib, r: (
         lambda pr: (pr.dx, pr.dy, pr.r2, pr.f))(build_pairs(model, p.x, inter, ib, r)), i))
-    record("pair_geometry", timed(geometry, predicted, idx, repeats=repeats))
+    record("pair_geometry", clock(geometry, predicted, idx, repeats=repeats))
     accel = rigid_lib.node_acceleration(predicted, bodies) if (bodies is not None and model.node_acceleration) \
         else None
 
     def rates_of(m):
         return jax.jit(lambda p, i: fluid.rates(m, params, p, i, accel)[0])
-    record("rates", timed(rates_of(model), predicted, idx, repeats=repeats))
+    record("rates", clock(rates_of(model), predicted, idx, repeats=repeats))
     for term in TOGGLES:
         if getattr(model, term) and (term != "artificial_stress" or model.solids):  # a solids-only term
             m = dataclasses.replace(model, **{term: False})
-            record(f"rates_minus_{term}", ph["rates"] / 1e3 - timed(rates_of(m), predicted, idx, repeats=repeats))
+            record(f"rates_minus_{term}", ph["rates"] / 1e3 - clock(rates_of(m), predicted, idx, repeats=repeats))
     if model.rigid and not model.walls:
         nodes = jnp.nonzero(predicted.rigid, size=model.n_nodes, fill_value=n - 1)[0]
         fl = predicted.moving & inter & ~params.materials.is_solid(predicted.mat)
         shep = jax.jit(lambda p, i: map_rows(model.row_block, lambda ib, r: walls_lib.shepard(
             model, p, build_pairs(model, p.x, inter, ib, nodes[r]), fl, accel, None), i[nodes]))
-        record("node_shepard", timed(shep, predicted, idx, repeats=repeats))
+        record("node_shepard", clock(shep, predicted, idx, repeats=repeats))
 
     # -- strength, rigid bodies, inflow, time step, diagnostics ----------------------------------------
     mats = params.materials
     if model.plasticity:
-        record("cap_to_yield", timed(jax.jit(lambda p: solid_lib.cap_to_yield(mats, p)), predicted,
+        record("cap_to_yield", clock(jax.jit(lambda p: solid_lib.cap_to_yield(mats, p)), predicted,
                                      repeats=repeats))
     if model.solids:
-        record("end_of_step", timed(jax.jit(lambda p, dt: solid_lib.end_of_step(model, mats, p, dt)),
+        record("end_of_step", clock(jax.jit(lambda p, dt: solid_lib.end_of_step(model, mats, p, dt)),
                                     state.particles, state.dt, repeats=repeats))
     if state.bodies is not None:
         r = state.rates
@@ -211,16 +216,16 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
             b = rigid_lib.accelerations(model, params, p, b, r.force, jnp.sum(r.contact))
             b = rigid_lib.drift(rigid_lib.kick(b, 0.5 * state.dt), state.dt)
             return rigid_lib.place_nodes(model, p, b), b
-        record("rigid_bodies", timed(jax.jit(bodies_phase), state.particles, state.bodies, repeats=repeats))
+        record("rigid_bodies", clock(jax.jit(bodies_phase), state.particles, state.bodies, repeats=repeats))
     if model.inflow is not None:
         def inflow_phase(s):
             r, b, force = inflow_lib.hold(model, s.inflow.waiting, s.particles, s.rates, s.bodies)
             inf = inflow_lib.account(model, params, s.inflow, force, s.dt)
             return inflow_lib.feed(model, params, inf, s.particles, r, b, s.time + s.dt)
-        record("inflow", timed(jax.jit(inflow_phase), state, repeats=repeats))
-    record("stable_dt", timed(jax.jit(lambda p, r: integrate.stable_dt(model, params, p, r)), state.particles,
+        record("inflow", clock(jax.jit(inflow_phase), state, repeats=repeats))
+    record("stable_dt", clock(jax.jit(lambda p, r: integrate.stable_dt(model, params, p, r)), state.particles,
                               state.rates, repeats=repeats))
-    record("diagnostics", timed(jax.jit(integrate.diagnostics), state, repeats=repeats))
+    record("diagnostics", clock(jax.jit(integrate.diagnostics), state, repeats=repeats))
 
     # -- host work per chunk and the cell sort ----------------------------------------------------------
     chunks = 3
@@ -232,15 +237,15 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
         state, nbrs = res.state, res.nbrs
         if runner.reallocations == before:
             break
-    compiled = timed(lambda s, nb: advance(model, params, s, nb, chunk, t_end), state, nbrs, repeats=chunks)
+    compiled = clock(lambda s, nb: advance(model, params, s, nb, chunk, t_end), state, nbrs, repeats=chunks)
     record("host_per_chunk_per_step", max(total - res.steps / chunk * compiled, 0.0) / max(res.steps, 1))
     out["runner_s_per_step"] = total / max(res.steps, 1)
     out["runner_reallocations"] = runner.reallocations
     if runner.sort_every:
-        record("sort_per_call", timed(lambda s, nb: _sort(search, s, nb), state, nbrs, repeats=max(3, repeats // 4)))
+        record("sort_per_call", clock(lambda s, nb: _sort(search, s, nb), state, nbrs, repeats=max(3, repeats // 4)))
         ph["sort_amortised"] = ph["sort_per_call"] / (runner.sort_every * chunk)
     out["particle_steps_per_s"] = n / (ph["step"] / 1e3)
-    out["timing_spread_median_over_least"] = [min(SPREAD), max(SPREAD)]
+    out["timing_spread_median_over_least"] = [min(spread), max(spread)]
     return out
 
 
@@ -249,26 +254,21 @@ def _child(args: list[str]) -> dict:
 
 
 def step_point(scene_arg: str, steps: int, warm_chunks: int) -> dict:
-    """Steady-state step time of a scene (a built-in name or a TOML file) as the runner steps it: ``warm_chunks``
-    chunks to settle the list, then ``steps`` steps timed (timing.warm_then_time: a pass in which the list grew
-    is rerun)."""
-    import tomllib
-
+    """Steady-state step time of a scene (a built-in name or a TOML file) as the runner steps it:
+    ``warm_chunks`` chunks to settle the list, then ``steps`` steps (rounded to whole chunks) timed
+    (timing.warm_then_time: a pass in which the list grew is rerun)."""
     from timing import warm_then_time
 
-    from awj_jax.config import parse_scene, scene_text
-    from awj_jax.schema import dumps_toml
     from awj_jax.simulate import prepare
 
-    text = Path(scene_arg).read_text() if scene_arg.endswith(".toml") else scene_text(scene_arg)
-    data = tomllib.loads(text)
-    data["time"]["snapshots"] = 0
-    prep = prepare(parse_scene(dumps_toml(data)))
+    prep = prepare(scene_of(scene_arg))
     state, nbrs = prep.start()
     if warm_chunks > 1:
         w = prep.runner.run(state, nbrs, t_end=1.0, max_steps=(warm_chunks - 1) * prep.runner.chunk_steps)
         state, nbrs = w.state, w.nbrs
-    res, start, *_ = warm_then_time(prep.runner, state, nbrs, steps, prep.runner.chunk_steps)
+    chunk = prep.runner.chunk_steps
+    steps = chunk * max(1, round(steps / chunk))  # whole chunks: a shorter last one would compile its own length
+    res, start, *_ = warm_then_time(prep.runner, state, nbrs, steps, chunk)
     return {"particles": res.particles, "steps": res.steps, "ms_per_step": 1e3 * res.wall_s / max(res.steps, 1),
             "sim_time_s": [float(start.time), float(res.state.time)]}
 
@@ -278,20 +278,14 @@ def lever_point(scene_arg: str, changes: dict, steps: int, rounds: int, warm_chu
     or on), in one process: the two compiled chunks of ``steps`` steps alternate for ``rounds`` rounds from the
     same warm state, so both see the same machine; the least per step of each is kept, with the spread."""
     import dataclasses
-    import tomllib
 
     import jax
     import jax.numpy as jnp
 
-    from awj_jax.config import parse_scene, scene_text
     from awj_jax.rollout import advance
-    from awj_jax.schema import dumps_toml
     from awj_jax.simulate import prepare
 
-    text = Path(scene_arg).read_text() if scene_arg.endswith(".toml") else scene_text(scene_arg)
-    data = tomllib.loads(text)
-    data["time"]["snapshots"] = 0
-    prep = prepare(parse_scene(dumps_toml(data)))
+    prep = prepare(scene_of(scene_arg))
     state, nbrs = prep.start()
     w = prep.runner.run(state, nbrs, t_end=1.0, max_steps=warm_chunks * prep.runner.chunk_steps)
     state, nbrs = w.state, w.nbrs
