@@ -36,12 +36,14 @@ SCENE = "cutting-long"
 FIGURES = ("depth", "kerf_profiles", "snapshot_material")
 
 
-def run(path: Path, overrides: list[str], reuse: bool) -> dict:
-    """``awj run cutting-long`` to ``path`` (unless ``reuse`` and it exists): wall time and load."""
+def run(path: Path, overrides: list[str], reuse: bool, before: dict) -> dict:
+    """``awj run cutting-long`` to ``path`` (unless ``reuse`` and it exists: then the timing ``before`` of the
+    previous summary): wall time and load."""
     from awj_jax.cli import main
 
     if reuse and path.exists():
-        return {"reused": True}
+        return {k: v for k, v in before.items() if k in ("wall_s_total", "load_before", "load_after")} | {
+            "reused": True}
     load = os.getloadavg()
     args = ["run", SCENE, "--out", str(path), "--overwrite", "--quiet"]
     for o in overrides:
@@ -58,21 +60,22 @@ def facts(path: Path, grains: bool) -> dict:
     from awj_jax.config import parse_scene
     from awj_jax.erosion import REMOVED, run_rates, slopes
     from awj_jax.io import read_run
+    from awj_jax.rollout import total_energy
 
     r = read_run(path)
     scene = parse_scene(r.scene_toml)
     k = {c: np.asarray(v, float) for c, v in r.tables["kerf"].items()}
     d = {c: np.asarray(v, float) for c, v in r.diagnostics.items()}
     removed = sum(k[c] for c in REMOVED)
-    e = d["kinetic"] + d["internal"] + d.get("contact", 0.0) + d["outflow_kinetic"] + d["outflow_internal"]
-    fed = d["inflow_kinetic"] + d["inflow_internal"] + d["inlet_work"]
+    books = total_energy(d)  # E_box + E_out - E_fed - W_inlet, per step: constant up to the integration error
+    fed = d["inflow_kinetic"][-1] + d["inflow_internal"][-1] + d["inlet_work"][-1]
     out = {"file": str(path), "particles": int(r.meta["particles"]), "steps": int(len(d["time"])),
            "t_end_s": float(d["time"][-1]), "time_s": k["time"].tolist(), "depth_m": k["depth"].tolist(),
            "top_width_m": k["top_width"].tolist(), "removed_mass_kg_m": removed.tolist(),
            "final": {c: float(k[c][-1]) for c in ("depth", "top_width", "taper_deg", "removed_area")}
            | {"removed_mass_kg_m": float(removed[-1])},
-           "energy_books": {"fed_J_m": float(fed[-1]), "miss_J_m": float(e[-1] - fed[-1] - e[0]),
-                            "miss_over_fed": float((e[-1] - fed[-1] - e[0]) / fed[-1])},
+           "energy_books": {"fed_J_m": float(fed), "miss_J_m": float(books[-1] - books[0]),
+                            "miss_over_fed": float((books[-1] - books[0]) / fed)},
            "grains_fed": int(d.get("inflow_grains", [0])[-1]),
            "grains_dropped_at_inlet": int(d.get("inflow_blocked_grains", [0])[-1])}
     if grains:
@@ -111,10 +114,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     args.work.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    previous = args.out / "summary.json"
+    before = json.loads(previous.read_text())["runs"] if previous.exists() else {}
     result = {"machine": machine_info(), "note": args.note, "overrides": args.overrides, "runs": {}}
     for name, extra, grains in ((SCENE, [], True), (f"{SCENE}-water", ["grains=[]", f"name={SCENE}-water"], False)):
         path = args.work / f"{name}.h5"
-        timing = run(path, args.overrides + extra, args.reuse)
+        timing = run(path, args.overrides + extra, args.reuse, before.get(name, {}))
         result["runs"][name] = facts(path, grains) | timing
         f = result["runs"][name]
         print(f"{name}: depth {1e6 * f['final']['depth']:.1f} um, removed {f['final']['removed_mass_kg_m']:.3g} kg/m, "

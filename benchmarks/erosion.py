@@ -226,6 +226,7 @@ def main(argv=None) -> int:
 def _control_run(scene, path: Path) -> dict:
     """A water-only run of ``scene`` written to ``path``: its final kerf (depth, removed target mass)."""
     from awj_jax.config import resolved_toml
+    from awj_jax.erosion import REMOVED
     from awj_jax.kerf_history import analyse_run
     from awj_jax.simulate import run_scene
 
@@ -234,7 +235,7 @@ def _control_run(scene, path: Path) -> dict:
     res = run_scene(scene, resolved_toml(scene), path, progress=False, overwrite=True)
     hist, _ = analyse_run(path)
     t = hist.table
-    removed = float(t["mass_detached"][-1] + t["mass_eroded"][-1] + t["mass_outflow"][-1])
+    removed = float(sum(t[k][-1] for k in REMOVED))
     return {"file": str(path), "t_end_s": scene.time.t_end, "depth_m": float(t["depth"][-1]),
             "removed_mass_kg_m": removed, "steps": res.steps, "particles": res.particles}
 
