@@ -25,11 +25,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-FORMAT = 1
+from awj_jax.errors import CheckpointError
+
+FORMAT = 2  # 2: InflowState.blocked_grains (a checkpoint of format 1 has one state array fewer)
 
 
-class CheckpointError(ValueError):
-    """A checkpoint that does not fit the scene (another scene, precision or particle count)."""
 
 
 def arrays(prefix: str, tree) -> dict[str, np.ndarray]:
@@ -37,18 +37,21 @@ def arrays(prefix: str, tree) -> dict[str, np.ndarray]:
     return {f"{prefix}/{i:04d}": np.asarray(leaf) for i, leaf in enumerate(jax.tree_util.tree_leaves(tree))}
 
 
-def restore(prefix: str, data: dict[str, np.ndarray], template):
-    """A pytree of ``template``'s structure with the leaves stored under ``prefix``."""
+def restore(prefix: str, data: dict[str, np.ndarray], template, path=""):
+    """A pytree of ``template``'s structure with the leaves stored under ``prefix`` (``path``: the checkpoint
+    file, named in the errors)."""
     leaves, treedef = jax.tree_util.tree_flatten(template)
     stored = sorted(k for k in data if k.startswith(prefix + "/"))
+    where = f"{path}: " if path else ""
     if len(stored) != len(leaves):
-        raise CheckpointError(f"checkpoint {prefix}: {len(stored)} arrays stored, the scene needs {len(leaves)}")
+        raise CheckpointError(f"{where}checkpoint {prefix}: {len(stored)} arrays stored, the scene needs "
+                              f"{len(leaves)} (another scene or version?)")
     out = []
     for key, leaf in zip(stored, leaves):
         a = np.asarray(data[key])
         want = np.asarray(leaf).dtype if isinstance(leaf, (bool, int, float)) else np.dtype(leaf.dtype)
         if tuple(a.shape) != tuple(np.shape(leaf)) or a.dtype != want:
-            raise CheckpointError(f"checkpoint {key}: stored {a.dtype}{list(a.shape)}, the scene needs "
+            raise CheckpointError(f"{where}checkpoint {key}: stored {a.dtype}{list(a.shape)}, the scene needs "
                                   f"{want}{list(np.shape(leaf))} (another scene or precision?)")
         # a Python scalar leaf stays one (a traced array would be typed differently)
         out.append(type(leaf)(a.item()) if isinstance(leaf, (bool, int, float)) else jnp.asarray(a))

@@ -445,11 +445,12 @@ def _on_sigterm(signum, frame):
 
 def main(argv=None) -> int:
     """The ``awj`` command. Exit codes: 0 done, 1 a validation case failed, 2 bad input (one line naming the
-    field or file), 3 a numerical blow-up or guard (with its report), 130 interrupted (Ctrl-C; 143 for
-    SIGTERM) after the partial run file was flushed and closed (``awj run --resume`` goes on)."""
+    field or file, or a checkpoint that does not fit), 3 a numerical blow-up or guard (with its report),
+    130 interrupted (Ctrl-C; 143 for SIGTERM) after the partial run file was flushed and closed
+    (``awj run --resume`` goes on)."""
     import signal
 
-    from awj_jax.errors import SimulationError
+    from awj_jax.errors import CheckpointError, SimulationError
     from awj_jax.schema import ConfigError
 
     args = _parser().parse_args(argv)
@@ -466,6 +467,11 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"{prog}: {exc}" if type(exc).__name__ == "GuardError" else f"{prog}: configuration error: {exc}",
               file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except CheckpointError as exc:
+        again = {"run": "start it again with --overwrite (without --resume)",
+                 "montecarlo": "start afresh with --no-resume"}.get(args.command, "start afresh")
+        print(f"{prog}: cannot resume: {exc}; {again}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as exc:
         print(f"{prog}: the run stopped: {exc}", file=sys.stderr)

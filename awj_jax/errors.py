@@ -1,7 +1,8 @@
 """Errors a user can cause, importable without JAX (the command line catches them before JAX loads).
 
 * :class:`~awj_jax.schema.ConfigError` (bad input, exit code 2) lives in :mod:`awj_jax.schema`;
-* :class:`SimulationError` (a run stopped by a guard, exit code 3) carries a report dict.
+* :class:`SimulationError` (a run stopped by a guard, exit code 3) carries a report dict;
+* :class:`CheckpointError` (a checkpoint to resume from that does not fit the scene or this version, exit 2).
 """
 
 from __future__ import annotations
@@ -13,3 +14,7 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, report: dict | None = None):
         super().__init__(message)
         self.report = {} if report is None else report
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that does not fit the scene (another scene, precision or particle count) or this version."""

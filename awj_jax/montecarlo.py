@@ -229,8 +229,9 @@ def _load_batch(path: Path, group, pad, runner, sampler) -> dict | None:
         return None
     state0, nbrs0 = runner.initial_state()
     cap = attrs["nbrs_cell_capacity"]
-    state = ckpt.restore("state", data, state0)
-    nbrs = ckpt.restore("nbrs", data, ckpt.neighbour_template(nbrs0, attrs["nbrs_width"], None if cap < 0 else cap))
+    state = ckpt.restore("state", data, state0, path)
+    nbrs = ckpt.restore("nbrs", data, ckpt.neighbour_template(nbrs0, attrs["nbrs_width"], None if cap < 0 else cap),
+                        path)
     runner.width, runner.cell_capacity = int(attrs["width"]), int(attrs["cell_capacity"])
     runner.reallocations = int(attrs["reallocations"])
     samples = []

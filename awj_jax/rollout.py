@@ -346,10 +346,11 @@ class Runner:
         nbrs0 = self.allocate(parts.x, parts.active)
         template = jax.eval_shape(functools.partial(integrate.init_state, self.model), self.params, parts, nbrs0,
                                   bodies)
-        state = ckpt.restore("state", data, template)
+        state = ckpt.restore("state", data, template, path)
         cap = attrs["nbrs_cell_capacity"]
-        nbrs = ckpt.restore("nbrs", data, ckpt.neighbour_template(nbrs0, attrs["nbrs_width"], None if cap < 0 else cap))
-        self.params = ckpt.restore("params", data, self.params)
+        nbrs = ckpt.restore("nbrs", data, ckpt.neighbour_template(nbrs0, attrs["nbrs_width"], None if cap < 0 else cap),
+                            path)
+        self.params = ckpt.restore("params", data, self.params, path)
         self.width, self.cell_capacity = int(attrs["width"]), int(attrs["cell_capacity"])
         self.reallocations = int(attrs["reallocations"])
         return state, nbrs, attrs["loop"], attrs

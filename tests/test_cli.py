@@ -136,6 +136,32 @@ def test_a_blow_up_exits_3_with_its_report_and_keeps_the_partial_file(tmp_path, 
         assert len(f["snapshots"]) >= 1
 
 
+def test_a_checkpoint_of_another_format_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    """A checkpoint written by another version (format 1, before InflowState.blocked_grains): reading it names
+    the file and both formats; `awj run --resume` then says so in one line with the fix, exit 2."""
+    import awj_jax.simulate
+    from awj_jax import checkpoint as ckpt
+
+    path = tmp_path / "old.h5.ckpt"
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = 1
+    with pytest.raises(ckpt.CheckpointError, match=f"{path}: checkpoint format 1, this version reads {ckpt.FORMAT}"):
+        ckpt.read(path)
+
+    from awj_jax.config import load_scene, resolved_toml
+
+    with h5py.File(tmp_path / "old.h5.partial", "w") as f:  # what --resume reads before the checkpoint
+        f.create_group("meta").attrs["resolved_toml"] = resolved_toml(load_scene(WH)[0])
+
+    def resume(*args, **kwargs):  # the run's resume reads the checkpoint first
+        ckpt.read(path)
+    monkeypatch.setattr(awj_jax.simulate, "run_scene", resume)
+    rc = main(["run", "--resume", str(tmp_path / "old.h5"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "cannot resume" in err and str(path) in err and "--overwrite" in err
+
+
 def test_a_config_error_is_reported_before_jax_loads():
     """Config errors come before `import jax` (the time to the first error: benchmarks/first_error.py)."""
     code = ("import sys; from awj_jax.cli import main; rc = main(['run', 'water-hammer', '--set', "
