@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from machine import basic_info  # noqa: E402
+from machine import machine_info  # noqa: E402
 
 CASES = {
     "bad dx": ["run", "water-hammer", "--set", "discretisation.dx=-1"],
@@ -44,7 +44,8 @@ def main() -> None:
         print(f"{name:26s} rc {rc}  median {statistics.median(times):.2f} s  (min {min(times):.2f}, max "
               f"{max(times):.2f})  {line[:90]}")
     out = Path(__file__).parent / "results" / "first_error.json"
-    out.write_text(json.dumps({"machine": basic_info(), "load_avg": os.getloadavg(), "cases": results}, indent=1))
+    doc = {"machine": machine_info(jax_runtime=False), "load_avg": os.getloadavg(), "cases": results}
+    out.write_text(json.dumps(doc, indent=1))
     print(f"wrote {out}")
 
 

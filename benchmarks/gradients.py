@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
@@ -29,6 +28,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from machine import machine_info  # noqa: E402
 
 from awj_jax import observables as ob  # noqa: E402
 from awj_jax.config import load_scene  # noqa: E402
@@ -39,19 +39,6 @@ from awj_jax.scene import build  # noqa: E402
 RESULTS = Path(__file__).parent / "results"
 DT = 4.9e-8
 PATHS = ("materials.copper-ofhc.jc_a", "materials.copper-ofhc.jc_b", "materials.copper-ofhc.jc_n")
-
-
-def machine() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "backend": jax.default_backend(), "jax": jax.__version__,
-            "platform": platform.platform()}
 
 
 def memory_bytes(compiled) -> int:
@@ -148,7 +135,7 @@ def main(argv=None):
             row["load_average"] = os.getloadavg()
             rows.append(row)
             print(json.dumps({k: v for k, v in row.items() if k != "grad"}), flush=True)
-    out = {"machine": machine(), "precision": "float64", "scene": "taylor-bar-cu-146 at R0/dx = 6", "dt": DT,
+    out = {"machine": machine_info(), "precision": "float64", "scene": "taylor-bar-cu-146 at R0/dx = 6", "dt": DT,
            "parameters": list(PATHS), "load_average_start": load0, "rows": rows}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=1))

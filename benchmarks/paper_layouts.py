@@ -304,9 +304,9 @@ def main(argv=None) -> int:
     runs = run_all(out_dir, sets, args.reuse)
     cmp = compare(runs, 0.5 * (jet.upper[0] - jet.lower[0]), scene.discretisation.dx)
     figs = figures(runs, cmp, out_dir, 0.5 * (jet.upper[0] - jet.lower[0]))
-    from machine import basic_info
+    from machine import machine_info
 
-    machine = basic_info()
+    machine = machine_info(jax_runtime=False)
     rep = report(runs, cmp, figs, args.speed, sets, out_dir, machine, scene.discretisation.dx)
     summary = {"speed_m_s": args.speed, "overrides": sets, "machine": machine,
                "runs": {n: {"file": r["path"].name, "wall_s": r["wall_s"]} for n, r in runs.items()}, **cmp}

@@ -47,7 +47,7 @@ from pathlib import Path
 import lammps_inputs as li
 import lammps_venv
 from lammps_log import bar_measures, parse_log, read_dump
-from machine import basic_info
+from machine import load_average, machine_info
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -55,14 +55,6 @@ RUNS = RESULTS / "lammps_runs"
 OUT_JSON = RESULTS / "peers_solid.json"
 OURS = HERE / "peers_solid_ours.py"
 log = lammps_venv.log
-
-
-def load_average() -> list[float] | None:
-    """1, 5 and 15-minute load averages (None where unavailable)."""
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        return None
 
 
 # --------------------------------------------------------------------------------------------- LAMMPS runs
@@ -204,17 +196,9 @@ def write_json(report: dict, path: Path) -> None:
 
 
 def machine_and_versions() -> dict:
-    """This machine and the versions on both sides."""
-    from importlib.metadata import version
-
-    info = basic_info()
-    for pkg in ("jax", "jaxlib", "jax-md", "numpy", "awj_jax"):
-        try:
-            info[f"{pkg}_version"] = version(pkg)
-        except Exception:
-            info[f"{pkg}_version"] = None
-    info["lammps"] = lammps_venv.versions()
-    return info
+    """This machine and the versions on both sides: machine_info() (without importing jax: our side runs
+    in fresh processes) plus the LAMMPS venv's versions under ``lammps``."""
+    return {**machine_info(jax_runtime=False), "lammps": lammps_venv.versions()}
 
 
 def _f(v, fmt=".3f") -> str:
@@ -225,7 +209,7 @@ def markdown(report: dict) -> str:
     """Markdown tables of a peers_solid.json report."""
     m = report.get("machine", {})
     lines = [f"Machine: {m.get('cpu')} ({m.get('cores')} cores); LAMMPS {m.get('lammps', {}).get('lammps')} on "
-             f"{report.get('ranks')} MPI ranks; jax {m.get('jax_version')}.", ""]
+             f"{report.get('ranks')} MPI ranks; jax {m.get('jax', m.get('jax_version'))}.", ""]
     ta = report.get("taylor_bar")
     if ta:
         lines += ["Copper Taylor bar, 146 m/s, 80 us, no thermal softening.", "",
