@@ -9,17 +9,20 @@ package: ``smd/tlsph``) and, through the ``mpi`` extra, MPICH's wheel. What the 
 * so ``LD_LIBRARY_PATH=<venv>/lib <venv>/bin/mpirun -np 2 <site-packages>/lammps/lmp -in IN`` runs
   LAMMPS on 2 MPI ranks (one OpenMP thread each: ``OMP_NUM_THREADS=1``), and the same
   ``LD_LIBRARY_PATH`` lets the venv's Python ``import lammps``.
+
+The venv is created and installed into by peer_venv.py, as PySPH's (pysph_venv.py).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+import peer_venv
+from peer_venv import venv_python
 
 HERE = Path(__file__).resolve().parent
 VENV = HERE / ".venv-lammps"
@@ -28,10 +31,6 @@ LAMMPS_SPEC = "lammps[mpi]==2025.7.22.4.0"
 
 def log(msg: str) -> None:
     print(f"[peers_solid] {msg}", flush=True)
-
-
-def venv_python(venv: Path = VENV) -> Path:
-    return venv / "bin" / "python"
 
 
 def site_packages(venv: Path = VENV) -> Path:
@@ -83,16 +82,8 @@ def ensure_venv(venv: Path = VENV) -> None:
         log(f"LAMMPS venv present: {venv}")
         return
     t0 = time.perf_counter()
-    if not venv_python(venv).exists():
-        base = getattr(sys, "_base_executable", None) or shutil.which("python3") or sys.executable
-        log(f"creating venv {venv} with {base}")
-        subprocess.run([base, "-m", "venv", str(venv)], check=True)
-    cmd = [str(venv_python(venv)), "-m", "pip", "install", LAMMPS_SPEC]
-    log("$ " + " ".join(cmd))
-    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    if r.returncode != 0:
-        tail = "\n".join(line for line in r.stdout.splitlines() if "is ignored" not in line)[-3000:]
-        raise SystemExit(f"[peers_solid] pip install {LAMMPS_SPEC} failed ({r.returncode}):\n{tail}")
+    peer_venv.create(venv, log)
+    peer_venv.pip_install(venv, LAMMPS_SPEC, log=log)
     if not venv_ok(venv):
         raise SystemExit(f"[peers_solid] LAMMPS installed in {venv} but {lmp_executable(venv)} -h does not list "
                          "smd/tlsph")
