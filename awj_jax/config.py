@@ -100,6 +100,9 @@ class TimeSpec:
                                   "(0: at every chunk that writes a snapshot)", min=0)
 
 
+TL_GRADIENT_ORDER = 2  # numerics.tl_gradient_order's default, and awj_jax.total_lagrangian's (quadratic weights)
+
+
 @dataclasses.dataclass(frozen=True)
 class Numerics:
     av_alpha: float = spec(1.0, doc="artificial viscosity alpha", min=0.0, max=10.0)
@@ -145,10 +148,11 @@ class Numerics:
     solid_formulation: Literal["updated-lagrangian", "total-lagrangian"] = spec(
         "updated-lagrangian", doc="SPH formulation of the solids: updated-Lagrangian (kernels at the current "
         "positions, Jaumann stress rate) or total-Lagrangian (kernels and neighbours in the reference "
-        "configuration, hyperelastic; elastic solids only, see physics/total_lagrangian.py)")
+        "configuration, hyperelastic; elastic solids only, see awj_jax/total_lagrangian/)")
     tl_gradient_order: Literal[1, 2] = spec(
-        2, doc="total-Lagrangian gradient weights: 1 = linear correction (exact for linear fields), 2 = "
-        "quadratic least squares (exact for quadratic fields: bending at a free surface; needs h_factor >= 1.2)")
+        TL_GRADIENT_ORDER, doc="total-Lagrangian gradient weights: 1 = linear correction (exact for linear "
+        "fields), 2 = quadratic least squares (exact for quadratic fields: bending at a free surface; needs "
+        "h_factor >= 1.2)")
     tl_hourglass: float = spec(0.0, doc="total-Lagrangian hourglass control coefficient alpha (Ganzenmueller "
                                "2015; 0 = off; not conservative)", min=0.0)
     tl_viscosity: float = spec(0.0, doc="total-Lagrangian artificial pair viscosity coefficient (0 = off)", min=0.0)

@@ -87,7 +87,7 @@ def run_scene(scene: Scene, scene_toml: str, out: str | Path | None, overrides=(
     """
     if scene.numerics.solid_formulation == "total-lagrangian":
         raise ConfigError("numerics.solid_formulation = 'total-lagrangian': awj run drives the updated-Lagrangian "
-                          "solver only; the total-Lagrangian solid runs through awj_jax.physics.total_lagrangian "
+                          "solver only; the total-Lagrangian solid runs through awj_jax.total_lagrangian "
                           "(from_scene, run) and `awj validate`; for awj run pass "
                           "--set numerics.solid_formulation=updated-lagrangian")
     prepared = prepare(scene)

@@ -1,4 +1,4 @@
-"""Total-Lagrangian SPH for elastic solids (awj_jax/physics/total_lagrangian.py)."""
+"""Total-Lagrangian SPH for elastic solids (awj_jax/total_lagrangian/)."""
 
 import math
 
@@ -7,8 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from awj_jax import total_lagrangian as tl
 from awj_jax.config import parse_scene
-from awj_jax.physics import total_lagrangian as tl
 from awj_jax.pytree import replace
 from awj_jax.scene import build
 from awj_jax.schema import ConfigError
@@ -200,7 +200,7 @@ lower = [0.003, 0.0]
 upper = [0.012, 0.006]
 """
     scene = parse_scene(block_toml(blocks=blocks))
-    body = tl.from_scene(scene, _stirred(scene))
+    body = tl.from_scene(scene, _stirred(scene), order=1)
     clamped = np.asarray(body.ref.clamped)
     assert clamped.sum() == 18 and np.all(np.asarray(body.state.v)[clamped] == 0.0)
     state, _ = tl.run(body.ref, body.params, body.state, body.dt_stable, 100)

@@ -31,7 +31,7 @@ the whole record (the run must cover at least one period). The zero-crossing
 estimate is reported beside it in the details.
 
 Formulation: ``numerics.solid_formulation``. The scene runs the total-Lagrangian SPH solid
-(awj_jax/physics/total_lagrangian.py: reference-configuration kernel and neighbours, St Venant-Kirchhoff,
+(awj_jax/total_lagrangian/: reference-configuration kernel and neighbours, St Venant-Kirchhoff,
 leap-frog at dt <= cfl dx / c_L, cfl = time.cfl = 0.3), with the gradient weights, hourglass and viscosity
 coefficients from numerics.tl_gradient_order (2), numerics.tl_hourglass (0) and numerics.tl_viscosity (0);
 ``--set numerics.solid_formulation=updated-lagrangian`` runs the updated-Lagrangian SPH solid as before.
@@ -76,10 +76,10 @@ import time as _time
 import jax.numpy as jnp
 import numpy as np
 
+from awj_jax import total_lagrangian as tl
 from awj_jax.config import TOTAL_LAGRANGIAN, load_scene
 from awj_jax.materials import resolve
 from awj_jax.physics import strength
-from awj_jax.physics import total_lagrangian as tl
 from awj_jax.pytree import replace
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
@@ -269,7 +269,7 @@ def _run_updated_lagrangian(prep, p, tip_col, x0, origin, t_end, samples, materi
 
 
 def _run_total_lagrangian(scene, p, tip_col, t_end, samples):
-    """The total-Lagrangian SPH solid (awj_jax.physics.total_lagrangian): ``samples`` compiled scans of
+    """The total-Lagrangian SPH solid (awj_jax.total_lagrangian): ``samples`` compiled scans of
     equal length, dt = t_end / (samples n) <= cfl dx / c_L. Gradient order, hourglass and viscosity
     coefficients: numerics.tl_gradient_order, numerics.tl_hourglass, numerics.tl_viscosity."""
     num = scene.numerics
