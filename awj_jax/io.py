@@ -4,7 +4,9 @@ File layout (SI units throughout)::
 
     /                  attr format_version (int)
     /scene             attr 'toml' (str): the scene TOML text, verbatim
-    /meta              attrs: free key -> scalar/str metadata
+    /meta              attrs: free key -> scalar, str or 1-D array of str metadata; a run of ``awj run`` stores
+                       there the material record (format >= 2): material_names, material_kinds, material_failure,
+                       (M,) str indexed by the snapshot field 'mat' (:mod:`awj_jax.material_record`)
     /units             attrs: field name -> unit string (also a 'units' attr on each dataset of that name)
     /snapshots/NNNNNN  one group per snapshot (step zero-padded to 6+ digits), attrs step (int), time (float, s),
                        one dataset per field with shape (N,) or (N, ...): 'x' (N, 2) [m], 'v' (N, 2) [m/s],
@@ -34,7 +36,7 @@ import numpy as np
 
 from awj_jax import atomic
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: /meta holds the material record (awj_jax.material_record) of an awj run
 _NUMBER_TYPES = {"f": "Float", "i": "Int", "u": "UInt"}
 
 
@@ -54,12 +56,16 @@ def _as_array(name: str, value) -> tuple[np.ndarray, bool]:
     return arr, False
 
 
-def _check_attr(key: str, value):
+def attr_value(key: str, value):
+    """``value`` as an HDF5 attribute: a scalar or str as is, a list or tuple of str as a 1-D str array
+    (TypeError for anything else)."""
     if isinstance(value, np.generic):
         value = value.item()
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return np.array(value, dtype=h5py.string_dtype())
     if not isinstance(value, (bool, int, float, str)):
         raise TypeError(
-            f"meta {key!r}: value must be a scalar or str, got {type(value).__name__}"
+            f"meta {key!r}: value must be a scalar, str or list of str, got {type(value).__name__}"
         )
     return value
 
@@ -68,7 +74,7 @@ class RunWriter:
     """Writes one run to an HDF5 file (layout in the module docstring) plus its XDMF sidecar.
 
     path: the .h5 file; the sidecar is ``Path(path).with_suffix('.xdmf')``.
-    scene_toml: scene TOML text, stored verbatim. meta: free key -> scalar/str metadata.
+    scene_toml: scene TOML text, stored verbatim. meta: free key -> scalar, str or list of str metadata.
     units: field name -> unit string, stored as a 'units' attribute on every dataset of that name.
     overwrite: replace an existing file; default False raises FileExistsError.
 
@@ -109,7 +115,7 @@ class RunWriter:
         if self.partial.exists() and not overwrite:
             raise FileExistsError(f"{self.partial} holds a run that stopped early; resume it or pass "
                                   "overwrite=True to start afresh")
-        meta = {key: _check_attr(key, value) for key, value in (meta or {}).items()}
+        meta = {key: attr_value(key, value) for key, value in (meta or {}).items()}
         self._f = h5py.File(self.partial, "w")
         self._f.attrs["format_version"] = FORMAT_VERSION
         self._f.attrs["complete"] = 0
@@ -238,7 +244,7 @@ class RunWriter:
         self.flush()
         with atomic.replacing(self.checkpoint_path) as tmp, h5py.File(tmp, "w") as f:
             for key, value in attrs.items():
-                f.attrs[key] = _check_attr(key, value)
+                f.attrs[key] = attr_value(key, value)
             f.attrs["diag_rows"] = self.diagnostics_rows
             for name, arr in arrays.items():
                 f.create_dataset(name, data=np.asarray(arr))
@@ -414,10 +420,17 @@ def write_xdmf(path) -> Path:
     return atomic.write_text(path.with_suffix(".xdmf"), text)
 
 
+def read_attr(value):
+    """An HDF5 attribute as Python: a numpy scalar as a Python scalar, a 1-D array of str as a tuple of str."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype == object:
+        return tuple(v.decode() if isinstance(v, bytes) else str(v) for v in value)
+    return value
+
+
 def _attrs(obj) -> dict:
-    return {
-        k: v.item() if isinstance(v, np.generic) else v for k, v in obj.attrs.items()
-    }
+    return {k: read_attr(v) for k, v in obj.attrs.items()}
 
 
 @dataclass

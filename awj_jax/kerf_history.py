@@ -1,7 +1,10 @@
 """Kerf metrics over the snapshots of a run, stored in its HDF5 file and as CSV.
 
 The *target* is every particle of the scene's ``role = "solid"`` blocks: a
-solid material, not a wall, not a clamp, not a grain node. A target
+solid material (kind 'elastic' or 'plastic' in the run file's material record,
+:mod:`awj_jax.material_record`; re-derived from the stored scene TOML for a
+file of format < 2, :func:`legacy_run_materials`), not a wall, not a clamp,
+not a grain node. A target
 particle is *intact* while it is active and has not failed (Johnson-Cook
 D < 1). At each snapshot k (time t_k):
 
@@ -38,11 +41,11 @@ import h5py
 import numpy as np
 
 from awj_jax import atomic
-from awj_jax.config import parse_scene
+from awj_jax.config import Scene, parse_scene
 from awj_jax.connected import CONNECT_RADIUS_DX, connected_to
-from awj_jax.io import read_run
+from awj_jax.io import RunData, read_run
 from awj_jax.kerf import kerf_metrics
-from awj_jax.materials import resolve
+from awj_jax.material_record import MaterialRecord, read_record, scene_record
 from awj_jax.profile import surface_profile
 from awj_jax.scene import material_names
 
@@ -69,11 +72,31 @@ class KerfHistory:
     x_range: tuple[float, float]
 
 
-def solid_materials(scene_toml: str) -> np.ndarray:
-    """(M,) bool: which of the scene's materials (``Particles.mat`` order) have strength."""
-    scene = parse_scene(scene_toml)
-    mats = resolve(material_names(scene), scene.materials)
-    return np.array([m.is_solid for m in mats], bool)
+def stored_scene(run: RunData) -> Scene:
+    """The scene stored in a run file (its resolved TOML, else the TOML as written), parsed again."""
+    return parse_scene(run.meta.get("resolved_toml") or run.scene_toml)
+
+
+def legacy_run_materials(run: RunData) -> MaterialRecord:
+    """Fallback for run files of format < 2 (no material record in /meta): the record re-derived from the
+    scene TOML the file stores (ConfigError if it does not parse)."""
+    scene = stored_scene(run)
+    return scene_record(scene, material_names(scene))
+
+
+def run_materials(run: RunData) -> MaterialRecord:
+    """The material record of a run file (:mod:`awj_jax.material_record`), as stored in /meta; for a
+    file of format < 2, :func:`legacy_run_materials`."""
+    record = read_record(run.meta)
+    return record if record is not None else legacy_run_materials(run)
+
+
+def run_spacing(run: RunData) -> float:
+    """Particle spacing dx [m] of a run file: meta 'dx' (written by ``awj run``), else the stored scene's."""
+    dx = run.meta.get("dx")
+    if isinstance(dx, (int, float)) and not isinstance(dx, bool) and dx > 0:
+        return float(dx)
+    return float(stored_scene(run).discretisation.dx)
 
 
 def target_mask(snap: dict, solid: np.ndarray) -> np.ndarray:
@@ -144,10 +167,8 @@ def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHisto
     if not 0.0 <= band < 1.0:
         raise ValueError(f"kerf band = {band} is out of range: must be in [0, 1) (a fraction of the depth)")
     run = read_run(path)
-    toml = run.meta.get("resolved_toml") or run.scene_toml
-    scene = parse_scene(toml)
-    solid = solid_materials(toml)
-    dx = float(scene.discretisation.dx)
+    solid = run_materials(run).solid
+    dx = run_spacing(run)
     if not len(run.steps):
         raise ValueError(f"{path}: the run has no snapshots (set time.snapshots > 0)")
     first = run.snapshot(0)

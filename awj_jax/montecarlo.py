@@ -13,7 +13,9 @@ file:
   ``centres``;
 * ``summary/<stat>/<name>`` (S + 1,) over the finished seeds: mean, std (n - 1), and the 95 %
   confidence interval of the mean, mean -+ t_{0.975, n-1} std / sqrt(n) (ci95_low, ci95_high);
-* attrs: the resolved scene TOML, t_end, the machine's devices, ``kerf_rule`` (KERF_RULE).
+* attrs: the resolved scene TOML, t_end, the machine's devices, ``kerf_rule`` (KERF_RULE), and the material
+  record (:mod:`awj_jax.material_record`): ``material_names``, ``material_kinds``, ``material_failure``,
+  (M,) str, one entry per material row of the scene.
 
 A file that already holds some finished seeds of the same scene, measured by the same kerf rule, is
 resumed: those seeds are not run again, the batches it planned keep their seeds together (``batches``
@@ -41,8 +43,11 @@ from awj_jax import checkpoint as ckpt
 from awj_jax.batch import BatchRunner, build_batch, member, seeds_mesh
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.connected import CONNECT_RADIUS_DX
+from awj_jax.io import attr_value, read_attr
 from awj_jax.kerf_history import snapshot_kerf, target_grid, target_mask
+from awj_jax.material_record import scene_record
 from awj_jax.rollout import snapshot_fields
+from awj_jax.scene import material_names
 from awj_jax.schema import ConfigError
 
 METRICS = ("depth", "top_width", "bottom_width", "taper_deg", "removed_area", "wall_roughness", "mass_detached",
@@ -98,7 +103,8 @@ def _keys(seeds) -> np.ndarray:
 def _new_data(scene: Scene, n_times: int) -> dict:
     """An empty Monte Carlo file's content (see the module docstring), held in memory."""
     return {"attrs": {"scene_toml": resolved_toml(scene), "scene_name": scene.name, "t_end": scene.time.t_end,
-                      "devices": ", ".join(str(d) for d in jax.local_devices()), "kerf_rule": KERF_RULE},
+                      "devices": ", ".join(str(d) for d in jax.local_devices()), "kerf_rule": KERF_RULE,
+                      **scene_record(scene, material_names(scene)).attrs()},
             "seeds": np.zeros(0, np.int64), "keys": np.zeros((0, 2), np.uint32), "done": np.zeros(0, bool),
             "time": np.zeros(n_times), "metrics": {m: np.zeros((0, n_times)) for m in METRICS},
             "batches": np.zeros((0, 1), np.int64), "batch_pad": np.zeros(0, np.int64)}
@@ -114,7 +120,9 @@ def _read(path: Path, scene: Scene, n_times: int) -> dict:
             rule = f.attrs.get("kerf_rule", "every intact target particle (the rule before the connected target)")
             raise ConfigError(f"{path} was measured by another kerf rule ({rule}; now: {KERF_RULE}); use another "
                               "--out or --no-resume")
-        data = {"attrs": {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()},
+        # a file written before the material record gains it (the scene is the same)
+        record = scene_record(scene, material_names(scene)).attrs()
+        data = {"attrs": {k: read_attr(v) for k, v in f.attrs.items()} | record,
                 "seeds": f["seeds"][()], "keys": f["keys"][()], "done": f["done"][()].astype(bool),
                 "time": f["time"][()], "metrics": {m: f[f"metrics/{m}"][()] for m in METRICS}}
         data["batches"] = f["batches"][()] if "batches" in f else np.zeros((0, 1), np.int64)
@@ -128,7 +136,7 @@ def _read(path: Path, scene: Scene, n_times: int) -> dict:
 def _write(path: Path, data: dict) -> None:
     """Write the whole Monte Carlo file atomically (a temporary file renamed onto ``path``)."""
     with atomic.replacing(path) as tmp, h5py.File(tmp, "w") as f:
-        f.attrs.update(data["attrs"])
+        f.attrs.update({k: attr_value(k, v) for k, v in data["attrs"].items()})
         f.create_dataset("seeds", data=data["seeds"], maxshape=(None,))
         f.create_dataset("keys", data=data["keys"], maxshape=(None, 2))
         f.create_dataset("done", data=data["done"], maxshape=(None,))

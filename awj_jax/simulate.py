@@ -15,6 +15,7 @@ import jax
 from awj_jax import __version__
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.io import RunWriter, checkpoint_path
+from awj_jax.material_record import scene_record
 from awj_jax.rollout import Guards, Runner, RunResult
 from awj_jax.scene import Built, build, material_names
 from awj_jax.schema import ConfigError
@@ -60,6 +61,10 @@ def prepare(scene: Scene) -> Prepared:
 
 
 def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
+    """The /meta attrs of a run file: versions, machine, scene name, precision, particles, dx, the
+    material rows ('materials', comma-separated) and their record (:mod:`awj_jax.material_record`:
+    material_names, material_kinds, material_failure), the overrides and the resolved scene TOML."""
+    names = material_names(scene)
     return {
         "awj_jax_version": __version__,
         "jax_version": jax.__version__,
@@ -69,7 +74,8 @@ def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
         "precision": scene.discretisation.precision,
         "particles": int(prepared.built.particles.n),
         "dx": float(scene.discretisation.dx),
-        "materials": ",".join(material_names(scene)),
+        "materials": ",".join(names),
+        **scene_record(scene, names).attrs(),
         "overrides": "\n".join(overrides),
         "resolved_toml": resolved_toml(scene),
     }

@@ -246,3 +246,33 @@ def test_errors(tmp_path):
         RunWriter(tmp_path / "other.h5", SCENE, meta={"bad": [1, 2]})
     RunWriter(path, "new", overwrite=True).close()
     assert read_run(path).scene_toml == "new"
+
+
+def test_meta_holds_lists_of_str_and_the_run_meta_material_record(tmp_path):
+    """/meta takes lists of str (the material record: one str per material row, h5py-readable); awj run's
+    meta (simulate.run_meta) carries the record of its scene, and the file says format 2."""
+    from types import SimpleNamespace
+
+    from helpers import periodic_box_toml
+
+    from awj_jax.config import parse_scene
+    from awj_jax.io import FORMAT_VERSION
+    from awj_jax.material_record import ATTRS, read_record, scene_record
+    from awj_jax.scene import material_names
+    from awj_jax.simulate import run_meta
+
+    scene = parse_scene(periodic_box_toml())
+    meta = run_meta(scene, SimpleNamespace(built=SimpleNamespace(particles=SimpleNamespace(n=0))))  # not built
+    record = scene_record(scene, material_names(scene))
+    assert read_record(meta) == record and record.names == tuple(meta["materials"].split(","))
+    assert record.kinds == ("fluid",) and record.failure == ("none",)
+    path = tmp_path / "run.h5"
+    with RunWriter(path, SCENE, meta=meta) as w:
+        w.write_snapshot(0, 0.0, {"x": np.zeros((3, 2)), "mat": np.zeros(3, np.int32)})
+    run = read_run(path)
+    assert {k: run.meta[k] for k in ATTRS} == record.attrs() and read_record(run.meta) == record
+    with h5py.File(path) as f:
+        assert f.attrs["format_version"] == FORMAT_VERSION == 2
+        assert list(f["meta"].attrs["material_kinds"]) == ["fluid"]
+    with pytest.raises(TypeError, match="'bad'"), RunWriter(tmp_path / "bad.h5", SCENE, meta={"bad": [1, 2]}):
+        pass

@@ -7,8 +7,20 @@ import h5py
 import numpy as np
 import pytest
 
+from awj_jax.config import parse_scene
 from awj_jax.io import RunWriter, read_run
-from awj_jax.kerf_history import KERF_COLUMNS, NoTargetError, analyse_run, connected_mask, target_mask, target_masses
+from awj_jax.kerf_history import (
+    KERF_COLUMNS,
+    NoTargetError,
+    analyse_run,
+    connected_mask,
+    legacy_run_materials,
+    run_materials,
+    target_mask,
+    target_masses,
+)
+from awj_jax.material_record import scene_record
+from awj_jax.scene import material_names
 
 DX = 1e-5
 SCENE = f"""
@@ -72,8 +84,26 @@ def snapshot(notch_depth, notch_half, eroded=0, out=0):
             "failed": failed, "active": active, "mass": mass, "pid": np.arange(len(x))}
 
 
-def write_run(path, snaps, toml=SCENE):
-    with RunWriter(path, toml, meta={"materials": "ti6al4v,water"}) as w:
+# SCENE with the library names swapped: the target and clamp are a scene-local elastic solid named
+# "water", the jet a scene-local fluid named "ti6al4v" (row 0 "water", row 1 "ti6al4v", as in snapshot())
+SWAPPED = SCENE.replace('"ti6al4v"', '"@"').replace('"water"', '"ti6al4v"').replace('"@"', '"water"') + """
+[[materials]]
+name = "water"
+rho0 = 4430.0
+eos = "linear"
+c0 = 5000.0
+strength = "elastic"
+shear_modulus = 4.0e10
+[[materials]]
+name = "ti6al4v"
+rho0 = 1000.0
+eos = "tait"
+c0 = 1480.0
+"""
+
+
+def write_run(path, snaps, toml=SCENE, meta=None):
+    with RunWriter(path, toml, meta={"materials": "ti6al4v,water"} if meta is None else meta) as w:
         for k, s in enumerate(snaps):
             w.write_snapshot(100 * k, 1e-7 * k, s)
 
@@ -143,3 +173,35 @@ def test_bad_tolerances_name_the_field(tmp_path):
         analyse_run(path, tol=-1e-6)
     with pytest.raises(ValueError, match="band = 1.5 is out of range"):
         analyse_run(path, band=1.5)
+
+
+def test_a_scene_local_material_with_a_library_name_is_classified_by_its_kind(tmp_path):
+    """The record says which rows are solid: a scene-local solid named "water" is the target, a scene-local
+    fluid named "ti6al4v" is not (a guess by library name would have it the other way round)."""
+    scene = parse_scene(SWAPPED)
+    record = scene_record(scene, material_names(scene))
+    assert record.names == ("water", "ti6al4v") and record.kinds == ("elastic", "fluid")
+    assert record.failure == ("none", "none")
+    depths = [0.0, 2e-5]
+    snaps = [snapshot(d, 5e-5, eroded=5) for d in depths]
+    # a file with the record (as awj run writes it): read as stored, the scene TOML is not parsed again
+    stored = tmp_path / "stored.h5"
+    write_run(stored, snaps, toml="not a scene", meta={"materials": "water,ti6al4v", "dx": DX, **record.attrs()})
+    assert run_materials(read_run(stored)) == record
+    hist, _ = analyse_run(stored)
+    np.testing.assert_allclose(hist.table["depth"], depths, atol=1e-12)
+    # a file of format < 2 (no record): the same kinds re-derived from its scene TOML
+    legacy = tmp_path / "legacy.h5"
+    write_run(legacy, snaps, toml=SWAPPED, meta={"materials": "water,ti6al4v"})
+    assert run_materials(read_run(legacy)) == legacy_run_materials(read_run(legacy)) == record
+    np.testing.assert_array_equal(analyse_run(legacy)[0].table["depth"], hist.table["depth"])
+
+
+def test_the_record_decides_over_the_scene_toml(tmp_path):
+    """A stored record is read as is: here it calls both rows fluid, so there is no target."""
+    path = tmp_path / "run.h5"
+    meta = {"materials": "ti6al4v,water", "dx": DX, "material_names": ["ti6al4v", "water"],
+            "material_kinds": ["fluid", "fluid"], "material_failure": ["none", "none"]}
+    write_run(path, [snapshot(0.0, 0.0)], meta=meta)
+    with pytest.raises(NoTargetError):
+        analyse_run(path)

@@ -17,6 +17,7 @@ from test_batch import TINY
 from awj_jax import atomic
 from awj_jax.cli import main
 from awj_jax.io import read_run
+from awj_jax.material_record import ATTRS, read_record
 from awj_jax.montecarlo import KERF_RULE, METRICS, read_monte_carlo, summarize
 
 
@@ -121,6 +122,27 @@ def test_a_file_of_another_kerf_rule_is_not_resumed(mc_run, tmp_path, capsys):
     with h5py.File(old) as f:
         assert f["seeds"].shape[0] == 3  # untouched
 
+
+
+def test_the_file_records_each_materials_kind(mc_run, tmp_path):
+    """Root attrs material_names / material_kinds / material_failure, one per material row; a file written
+    before them (format < 2 of the run files) gains them when resumed."""
+    import shutil
+
+    from awj_jax.config import load_scene
+    from awj_jax.montecarlo import _read, sample_times
+
+    scene_path, out, _ = mc_run
+    record = read_record(read_monte_carlo(out)["attrs"])
+    assert record.names == ("ti6al4v", "water") and record.kinds == ("plastic", "fluid")
+    assert record.failure == ("johnson-cook", "none")
+    old = tmp_path / "old_mc.h5"
+    shutil.copy(out, old)
+    with h5py.File(old, "a") as f:
+        for key in ATTRS:
+            del f.attrs[key]
+    scene, _ = load_scene(str(scene_path))
+    assert read_record(_read(old, scene, len(sample_times(scene)))["attrs"]) == record
 
 # ------------------------------------------------------------------ kill and resume (real signals, subprocesses)
 
