@@ -15,6 +15,7 @@ import pytest  # noqa: E402
 from awj_jax import plots  # noqa: E402
 from awj_jax.cli import main  # noqa: E402
 from awj_jax.io import RunWriter, read_run  # noqa: E402
+from awj_jax.material_record import MaterialRecord, read_record  # noqa: E402
 
 DX = 25e-6
 SURFACE0 = 8 * DX  # top of the target block (its particles' centres at (k + 0.5) dx)
@@ -215,3 +216,80 @@ def test_cli_plot(run_path, tmp_path, capsys):
     assert main(["plot", str(run_path), "--color", "speed"]) == 2
     assert main(["plot", str(run_path), "--snapshot", "3"]) == 2
     assert "out of range" in capsys.readouterr().err
+
+
+# a scene whose scene-local "water" is an elastic solid (the target) and whose scene-local "ti6al4v" is a
+# fluid: library names of the other kind
+SWAPPED = f"""
+name = "swapped"
+[domain]
+lower = [-4e-4, -1e-4]
+upper = [4e-4, 5e-4]
+[discretisation]
+dx = {DX}
+[time]
+t_end = 2e-6
+[[blocks]]
+material = "water"
+role = "solid"
+lower = [-4e-4, 0.0]
+upper = [4e-4, 2e-4]
+[[blocks]]
+material = "ti6al4v"
+lower = [-1e-4, 2.5e-4]
+upper = [1e-4, 4e-4]
+[[materials]]
+name = "water"
+rho0 = 4430.0
+eos = "linear"
+c0 = 5000.0
+strength = "elastic"
+shear_modulus = 4.0e10
+[[materials]]
+name = "ti6al4v"
+rho0 = 1000.0
+eos = "tait"
+c0 = 1480.0
+"""
+
+
+def _legend_colours(ax) -> dict[str, tuple]:
+    return {t.get_text(): matplotlib.colors.to_rgba(h.get_color())
+            for t, h in zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles)}
+
+
+def test_a_scene_local_material_with_a_library_name_is_drawn_by_its_kind(tmp_path):
+    """mat 0 is a scene-local fluid named "ti6al4v", mat 1 a scene-local solid named "water": coloured by the
+    file's material record, or (a file of format < 2) by the kinds re-derived from its scene TOML, not by the
+    library's "water"."""
+    fluid_blue = matplotlib.colors.to_rgba(plots.style.FLUID_COLOUR)
+    record = MaterialRecord(names=("ti6al4v", "water"), kinds=("fluid", "elastic"), failure=("none", "none"))
+    stored = tmp_path / "stored.h5"
+    with RunWriter(stored, "# not a scene\n", meta={"materials": "ti6al4v,water", **record.attrs()}) as w:
+        w.write_snapshot(0, 0.0, _fields(1))
+    legacy = tmp_path / "legacy.h5"
+    with RunWriter(legacy, SWAPPED, meta={"materials": "ti6al4v,water"}) as w:
+        w.write_snapshot(0, 0.0, _fields(1))
+    for path in (stored, legacy):
+        run = read_run(path)
+        assert plots.materials_of(run).kinds == ("fluid", "elastic")
+        snap = run.snapshot(0)
+        np.testing.assert_array_equal(plots.classify.fluid_particles(snap, plots.materials_of(run)), snap["mat"] == 0)
+        fig, ax = plt.subplots()
+        try:
+            colours = _legend_colours(plots.plot_snapshot(run, color="material", ax=ax))
+        finally:
+            plt.close(fig)
+        assert colours["ti6al4v"] == fluid_blue and colours["water"] != fluid_blue
+    # a file of format < 2 whose TOML is no scene: the names resolve in the library (water is a fluid)
+    guessed = tmp_path / "guessed.h5"
+    with RunWriter(guessed, "# not a scene\n", meta={"materials": "ti6al4v,water,gold"}) as w:
+        w.write_snapshot(0, 0.0, _fields(1))
+    assert plots.materials_of(read_run(guessed)).kinds == ("plastic", "fluid", "unknown")
+
+
+def test_material_record_of_a_run_file_names_each_row(run_path):
+    assert read_record(read_run(run_path).meta) is None  # written without one (as before format 2)
+    record = plots.materials_of(run_path)
+    assert record.names == ("ti6al4v", "water") and record.kinds == ("plastic", "fluid")
+    assert record.failure == ("johnson-cook", "none")
