@@ -27,7 +27,7 @@ The modules, each with its equations (imports run downward, config -> scene -> t
                              (:func:`forces`)
     integration              :class:`State`, energies, the kick-drift-kick leap-frog (:func:`step`,
                              :func:`run`), the stable step
-    setup                    :class:`Body` from a scene (:func:`from_scene`, :func:`with_params`)
+    body                     :class:`Body` from a scene (:func:`from_scene`, :func:`with_params`)
 
 ``from awj_jax import total_lagrangian as tl`` gives them all: ``tl.from_scene(scene)``, ``tl.run(...)``.
 It runs through ``awj validate`` (validation/oscillating_plate.py) and this Python API; ``awj run`` refuses a
@@ -65,7 +65,7 @@ from awj_jax.total_lagrangian.reference_configuration import (
     reference_neighbours,
     reverse_slots,
 )
-from awj_jax.total_lagrangian.setup import Body, from_scene, with_params
+from awj_jax.total_lagrangian.body import Body, from_scene, with_params
 
 __all__ = [
     "DEFAULT_HOURGLASS", "DEFAULT_ORDER", "DEFAULT_VISCOSITY", "Body", "Params", "Reference", "State",
