@@ -1,45 +1,14 @@
-"""Small scenes for tests, written as TOML so they go through validation."""
+"""Helpers of the fluid and solid box tests (the scenes themselves come from tests/scenes.py)."""
 
 from __future__ import annotations
 
 import jax.numpy as jnp
 import numpy as np
+from scenes import periodic_box_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
-
-
-def periodic_box_toml(n=16, dx=1e-4, precision="float64", t_end=1e-6, extra="", material="water", role="fluid",
-                      height=1.0, extra_blocks=""):
-    """n x n particles of ``material`` in a doubly periodic box (a closed system).
-
-    The block fills ``height`` of the box; ``extra`` goes before the blocks (e.g. a [numerics]
-    table), ``extra_blocks`` after them.
-    """
-    L = n * dx
-    return f"""
-name = "box"
-[domain]
-lower = [0.0, 0.0]
-upper = [{L}, {L}]
-periodic_x = true
-periodic_y = true
-[discretisation]
-dx = {dx}
-precision = "{precision}"
-[time]
-t_end = {t_end}
-chunk_steps = 50
-snapshots = 0
-{extra}
-[[blocks]]
-material = "{material}"
-role = "{role}"
-lower = [0.0, 0.0]
-upper = [{L}, {L * height}]
-{extra_blocks}
-"""
 
 
 def stirred(prep, amplitude=30.0, seed=0):

@@ -3,6 +3,7 @@
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
@@ -14,24 +15,10 @@ DX = 1.0e-3
 
 
 def _axi(extra_domain="", nr=20, nz=30):
-    return build(parse_scene(f"""
-name = "axi"
-[domain]
-lower = [0.0, 0.0]
-upper = [{(nr + 10) * DX}, {nz * DX}]
-geometry = "axisymmetric"
-{extra_domain}
-[discretisation]
-dx = {DX}
-precision = "float64"
-[time]
-t_end = 1e-6
-[[blocks]]
-material = "copper-ofhc"
-role = "solid"
-lower = [0.0, 0.0]
-upper = [{nr * DX}, {nz * DX}]
-"""))
+    return build(parse_scene(one_block_toml("copper-ofhc", (0.0, 0.0), (nr * DX, nz * DX), name="axi",
+                                            lower=(0.0, 0.0), upper=((nr + 10) * DX, nz * DX), dx=DX,
+                                            precision="float64", t_end=1e-6,
+                                            domain='geometry = "axisymmetric"\n' + extra_domain)))
 
 
 def _rates(built, v=None, rho=None):
@@ -102,24 +89,9 @@ def test_anvil_mirror_is_a_frictionless_rigid_wall(x64):
     assert np.all(np.asarray(r.dv)[bottom, 1] > 0)  # pushed up by the anvil
     assert np.abs(np.asarray(r.dv)[top]).max() < 1e-6 * np.abs(np.asarray(r.dv)[bottom, 1]).max()
     # a plane-strain block sliding along an anvil mirror: no tangential force from the mirror
-    text = f"""
-name = "slide"
-[domain]
-lower = [0.0, 0.0]
-upper = [{30 * DX}, {20 * DX}]
-periodic_x = true
-symmetry_y = true
-[discretisation]
-dx = {DX}
-precision = "float64"
-[time]
-t_end = 1e-6
-[[blocks]]
-material = "copper-ofhc"
-role = "solid"
-lower = [0.0, 0.0]
-upper = [{30 * DX}, {10 * DX}]
-"""
+    text = one_block_toml("copper-ofhc", (0.0, 0.0), (30 * DX, 10 * DX), name="slide", lower=(0.0, 0.0),
+                          upper=(30 * DX, 20 * DX), dx=DX, periodic_x=True, domain="symmetry_y = true",
+                          precision="float64", t_end=1e-6)
     bs = build(parse_scene(text))
     r, _ = _rates(bs, v=np.tile([20.0, 0.0], (bs.particles.n, 1)))
     assert np.abs(np.asarray(r.dv)).max() < 1e-6
@@ -169,19 +141,7 @@ def test_a_particle_crossing_a_symmetry_plane_is_reflected_not_lost(x64):
     ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\nperiodic_y = true\nsymmetry_y = true', "exclude"),
 ])
 def test_geometry_errors_name_the_field(domain, msg):
-    text = f"""
-name = "bad"
-[domain]
-{domain}
-[discretisation]
-dx = {DX}
-[time]
-t_end = 1e-6
-[[blocks]]
-material = "copper-ofhc"
-role = "solid"
-lower = [1.0e-3, 0.0]
-upper = [0.01, 0.01]
-"""
+    text = one_block_toml("copper-ofhc", (1.0e-3, 0.0), (0.01, 0.01), name="bad", lower=None, upper=None,
+                          domain=domain, dx=DX, t_end=1e-6)
     with pytest.raises(ConfigError, match=msg):
         parse_scene(text)

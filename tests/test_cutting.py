@@ -5,6 +5,7 @@ import csv
 
 import numpy as np
 import pytest
+from scenes import jet_on_plate_toml
 
 from awj_jax.cli import main
 from awj_jax.config import builtin_scenes, load_scene
@@ -14,42 +15,16 @@ from awj_jax.scene import build
 # 0.3 mm of TC4 under a 170 m/s water jet carrying one garnet triangle (h = 60 um) whose tip sticks out
 # of the jet's front, 3 um above the surface: it strikes before the water does and indents the target
 # (~0.25 us, about 400 steps).
-TINY = """
-name = "tiny-cut"
-[domain]
-lower = [-1.5e-4, -1.2e-4]
-upper = [1.5e-4, 1.4e-4]
-[discretisation]
-dx = 1.0e-5
-[time]
-t_end = 2.5e-7
-chunk_steps = 100
-snapshots = 4
-[[blocks]]
-name = "target"
-material = "ti6al4v"
-role = "solid"
-lower = [-1.5e-4, -1.0e-4]
-upper = [1.5e-4, 0.0]
-[[blocks]]
-name = "base"
-material = "ti6al4v"
-role = "clamp"
-lower = [-1.5e-4, -1.2e-4]
-upper = [1.5e-4, -1.0e-4]
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-6.0e-5, 4.0e-5]
-upper = [6.0e-5, 1.3e-4]
-velocity = [0.0, -170.0]
-[[grains]]
+TINY = jet_on_plate_toml(plate=((-1.5e-4, -1.0e-4), (1.5e-4, 0.0)), clamp=((-1.5e-4, -1.2e-4), (1.5e-4, -1.0e-4)),
+                         jet=((-6.0e-5, 4.0e-5), (6.0e-5, 1.3e-4)), speed=170.0, plate_name="target", jet_first=False,
+                         name="tiny-cut", lower=(-1.5e-4, -1.2e-4), upper=(1.5e-4, 1.4e-4), dx=1.0e-5, t_end=2.5e-7,
+                         chunk_steps=100, snapshots=4, extra="""[[grains]]
 shape = "triangle"
 size = 6.0e-5
 centres = [[0.0, 4.3e-5]]
 velocity = [0.0, -170.0]
 angles = [-1.5707963267948966]
-"""
+""")
 
 
 @pytest.fixture(scope="module")

@@ -9,42 +9,31 @@ and the time step falls ~100-fold (first seen on paper-random). The default (off
 
 import jax.numpy as jnp
 import pytest
+from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 
-TOML = """
-name = "grains-collide-in-water"
-[domain]
-lower = [-3.0e-4, -2.5e-4]
-upper = [3.0e-4, 2.5e-4]
-[discretisation]
-dx = 1.0e-5
-precision = "{precision}"
-[time]
-t_end = 4.0e-7
-chunk_steps = 50
-snapshots = 0
-[numerics]
-node_acceleration = {node_acceleration}
-[[blocks]]
-name = "water"
-material = "water"
-lower = [-2.0e-4, -1.5e-4]
-upper = [2.0e-4, 1.5e-4]
-[[grains]]
+
+def grains_in_water(precision, node_acceleration):
+    """Two square grains 60 um wide, 40 um apart, in a block of water at rest."""
+    return one_block_toml("water", (-2.0e-4, -1.5e-4), (2.0e-4, 1.5e-4), role=None, block_name="water",
+                          name="grains-collide-in-water",
+                          lower=(-3.0e-4, -2.5e-4), upper=(3.0e-4, 2.5e-4), dx=1.0e-5, precision=precision,
+                          t_end=4.0e-7, chunk_steps=50, snapshots=0,
+                          numerics=f"node_acceleration = {node_acceleration}", extra="""[[grains]]
 shape = "square"
 size = 6.0e-5
 centres = [[-5.0e-5, 0.0], [5.0e-5, 1.0e-5]]
 angles = [0.3, 0.0]
 velocity = [0.0, 0.0]
-"""
+""")
 
 
 def collide(precision, node_acceleration, max_steps=None):
     sets = [] if max_steps is None else [f"time.max_steps={max_steps}"]
-    prep = prepare(parse_scene(TOML.format(precision=precision, node_acceleration=node_acceleration), sets))
+    prep = prepare(parse_scene(grains_in_water(precision, node_acceleration), sets))
     b = prep.built.bodies
     b = replace(b, V=jnp.asarray([[200.0, 0.0], [-200.0, 0.0]], b.V.dtype))  # the grains closing, water at rest
     state, nbrs = prep.start(bodies=b)

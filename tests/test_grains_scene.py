@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scenes import jet_on_plate_toml
 
 from awj_jax.abrasives import triangle
 from awj_jax.abrasives.insert import signed_distance
@@ -9,32 +10,16 @@ from awj_jax.config import parse_scene
 from awj_jax.scene import build
 from awj_jax.schema import ConfigError
 
-BASE = """
-name = "g"
-[domain]
-lower = [-5.0e-4, 0.0]
-upper = [5.0e-4, 2.0e-3]
-[discretisation]
-dx = 2.0e-5
-[time]
-t_end = 1e-7
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-4.0e-4, 2.0e-4]
-upper = [4.0e-4, 1.8e-3]
-velocity = [0.0, -170.0]
-[[blocks]]
-name = "plate"
-material = "ti6al4v"
-role = "solid"
-lower = [-5.0e-4, 0.0]
-upper = [5.0e-4, 1.0e-4]
-"""
+
+def base(domain=""):
+    """A water jet 1.6 mm long at 170 m/s above a TC4 plate 0.1 mm thick (``domain``: extra [domain] lines)."""
+    return jet_on_plate_toml(plate=((-5.0e-4, 0.0), (5.0e-4, 1.0e-4)), jet=((-4.0e-4, 2.0e-4), (4.0e-4, 1.8e-3)),
+                             speed=170.0, name="g", lower=(-5.0e-4, 0.0), upper=(5.0e-4, 2.0e-3), dx=2.0e-5,
+                             t_end=1e-7, domain=domain)
 
 
-def grains(body):
-    return BASE + "[[grains]]\n" + body
+def grains(body, domain=""):
+    return base(domain) + "[[grains]]\n" + body
 
 
 def test_random_layout_fills_the_jet_and_displaces_its_water():
@@ -109,7 +94,6 @@ def test_impossible_placements_are_errors(body, words):
 
 
 def test_grains_refuse_symmetry_planes():
-    text = grains('size = 1e-4\ncentres = [[0.0, 1.0e-3]]\nangles = [0.0]\n').replace(
-        "upper = [5.0e-4, 2.0e-3]", "upper = [5.0e-4, 2.0e-3]\nsymmetry_y = true", 1)
+    text = grains('size = 1e-4\ncentres = [[0.0, 1.0e-3]]\nangles = [0.0]\n', domain="symmetry_y = true")
     with pytest.raises(ConfigError, match="symmetry planes"):
         parse_scene(text)

@@ -9,57 +9,26 @@ failed particles instead of crashing.
 
 import numpy as np
 import pytest
+from scenes import jet_on_plate_toml, one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.simulate import prepare
 
-WATER_ON_TC4_600 = """
-name = "water-600-on-tc4"
-[domain]
-lower = [0.0, -1.0e-3]
-upper = [1.2e-4, 1.6e-3]
-periodic_x = true
-[discretisation]
-dx = 1.0e-5
-precision = "{precision}"
-[time]
-t_end = 1.2e-7
-chunk_steps = 100
-snapshots = 0
-[[blocks]]
-name = "plate"
-material = "ti6al4v"
-role = "solid"
-lower = [0.0, -1.0e-3]
-upper = [1.2e-4, 0.0]
-[[blocks]]
-name = "slab"
-material = "water"
-lower = [0.0, 0.0]
-upper = [1.2e-4, 1.0e-3]
-velocity = [0.0, -600.0]
-"""
 
-# A free TC4 bar stretched at 3.3e5 /s (ends at +-1000 m/s): its kinetic energy is far above the
-# plastic work to failure, so it necks and tears; Johnson-Cook damage erodes the neck.
-TC4_BAR_TORN = """
-name = "tc4-bar-torn"
-[domain]
-lower = [-1.5e-3, -6.0e-3]
-upper = [1.5e-3, 6.0e-3]
-[discretisation]
-dx = 1.0e-4
-precision = "{precision}"
-[time]
-t_end = 1.5e-6
-chunk_steps = 100
-snapshots = 0
-[[blocks]]
-material = "ti6al4v"
-role = "solid"
-lower = [-5.0e-4, -3.0e-3]
-upper = [5.0e-4, 3.0e-3]
-"""
+def water_on_tc4_600(precision):
+    """A water slab 1 mm thick at 600 m/s onto a 1 mm TC4 plate, periodic in x."""
+    return jet_on_plate_toml(plate=((0.0, -1.0e-3), (1.2e-4, 0.0)), jet=((0.0, 0.0), (1.2e-4, 1.0e-3)), speed=600.0,
+                             jet_name="slab", jet_first=False, lower=(0.0, -1.0e-3), upper=(1.2e-4, 1.6e-3),
+                             dx=1.0e-5, name="water-600-on-tc4", periodic_x=True, precision=precision,
+                             t_end=1.2e-7, chunk_steps=100, snapshots=0)
+
+
+def tc4_bar_torn(precision, t_end=1.5e-6, snapshots=0):
+    """A free TC4 bar stretched at 3.3e5 /s (ends at +-1000 m/s): its kinetic energy is far above the
+    plastic work to failure, so it necks and tears; Johnson-Cook damage erodes the neck."""
+    return one_block_toml("ti6al4v", (-5.0e-4, -3.0e-3), (5.0e-4, 3.0e-3), lower=(-1.5e-3, -6.0e-3),
+                          upper=(1.5e-3, 6.0e-3), dx=1.0e-4, name="tc4-bar-torn", precision=precision, t_end=t_end,
+                          chunk_steps=100, snapshots=snapshots)
 
 
 def _energy(d):
@@ -69,7 +38,7 @@ def _energy(d):
 
 @pytest.mark.parametrize("precision", ["float32", pytest.param("float64", marks=pytest.mark.slow)])  # (CI time)
 def test_water_at_600_m_s_on_tc4(precision):
-    prep = prepare(parse_scene(WATER_ON_TC4_600.format(precision=precision)))
+    prep = prepare(parse_scene(water_on_tc4_600(precision)))
     state, nbrs = prep.start()
     res = prep.run(state, nbrs)
     parts = res.state.particles
@@ -88,7 +57,7 @@ def test_water_at_600_m_s_on_tc4(precision):
 
 @pytest.mark.parametrize("precision", ["float32", pytest.param("float64", marks=pytest.mark.slow)])  # (CI time)
 def test_tc4_bar_pulled_to_failure(precision):
-    prep = prepare(parse_scene(TC4_BAR_TORN.format(precision=precision)))
+    prep = prepare(parse_scene(tc4_bar_torn(precision)))
     p = prep.built.particles
     y = np.asarray(p.x[:, 1]) + prep.built.origin[1]
     import jax.numpy as jnp
@@ -122,8 +91,7 @@ def test_run_file_holds_damage_failed_and_stress(tmp_path):
     from awj_jax.pytree import replace
     from awj_jax.simulate import run_scene
 
-    text = TC4_BAR_TORN.format(precision="float32").replace("t_end = 1.5e-6", "t_end = 8.0e-7").replace(
-        "snapshots = 0", "snapshots = 2")
+    text = tc4_bar_torn("float32", t_end=8.0e-7, snapshots=2)
     scene = parse_scene(text)
     prep = prepare(scene)
     y = np.asarray(prep.built.particles.x[:, 1]) + prep.built.origin[1]

@@ -4,6 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import periodic_box_toml, stirred, totals
+from scenes import block, scene_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
@@ -183,36 +184,12 @@ def test_failed_particle_fired_into_intact_block_does_not_pass_through(x64):
     """A failed TC4 particle at 300 m/s onto an intact TC4 block stops within one dx of the surface: failed
     material carries compression (it used to fly through intact material ballistically)."""
     dx = 1e-4
-    text = f"""
-name = "failed-shot"
-[domain]
-lower = [0.0, 0.0]
-upper = [2.0e-3, 2.0e-3]
-[discretisation]
-dx = {dx}
-precision = "float64"
-[time]
-t_end = 1.5e-6
-[numerics]
-artificial_stress = 0.0
-[[blocks]]
-material = "ti6al4v"
-role = "clamp"
-lower = [0.0, 0.0]
-upper = [2.0e-3, 3.0e-4]
-[[blocks]]
-material = "ti6al4v"
-role = "solid"
-lower = [0.0, 3.0e-4]
-upper = [2.0e-3, 1.0e-3]
-[[blocks]]
-name = "shot"
-material = "ti6al4v"
-role = "solid"
-lower = [9.5e-4, 1.1e-3]
-upper = [1.05e-3, 1.2e-3]
-velocity = [0.0, -300.0]
-"""
+    text = scene_toml(block("ti6al4v", (0.0, 0.0), (2.0e-3, 3.0e-4), role="clamp"),
+                      block("ti6al4v", (0.0, 3.0e-4), (2.0e-3, 1.0e-3), role="solid"),
+                      block("ti6al4v", (9.5e-4, 1.1e-3), (1.05e-3, 1.2e-3), role="solid", name="shot",
+                            velocity=(0.0, -300.0)),
+                      name="failed-shot", lower=(0.0, 0.0), upper=(2.0e-3, 2.0e-3), dx=dx, precision="float64",
+                      t_end=1.5e-6, numerics="artificial_stress = 0.0")
     prep = prepare(parse_scene(text))
     p = prep.built.particles
     shot = np.asarray(p.v)[:, 1] < 0.0

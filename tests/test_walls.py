@@ -1,37 +1,18 @@
 """Fixed wall particles hold a hydrostatic water column without leaking."""
 
 import numpy as np
+from scenes import block, scene_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.simulate import prepare
 
 G = 1.0e6  # m/s^2: a strong artificial gravity so rho g H (2 MPa) stands well above the noise
 
-COLUMN = f"""
-name = "column"
-[domain]
-lower = [0.0, -2.0e-4]
-upper = [5.0e-4, 2.2e-3]
-periodic_x = true
-[discretisation]
-dx = 5.0e-5
-precision = "float64"
-[time]
-t_end = 2.0e-5
-chunk_steps = 200
-snapshots = 0
-[numerics]
-gravity = [0.0, {-G}]
-[[blocks]]
-material = "water"
-role = "wall"
-lower = [0.0, -2.0e-4]
-upper = [5.0e-4, 0.0]
-[[blocks]]
-material = "water"
-lower = [0.0, 0.0]
-upper = [5.0e-4, 2.0e-3]
-"""
+# 2 mm of water on four rows of fixed wall particles, periodic in x
+COLUMN = scene_toml(block("water", (0.0, -2.0e-4), (5.0e-4, 0.0), role="wall"),
+                    block("water", (0.0, 0.0), (5.0e-4, 2.0e-3)),
+                    name="column", lower=(0.0, -2.0e-4), upper=(5.0e-4, 2.2e-3), dx=5.0e-5, periodic_x=True,
+                    precision="float64", t_end=2.0e-5, chunk_steps=200, snapshots=0, numerics=f"gravity = [0.0, {-G}]")
 
 
 def _profile(scene, state):
