@@ -27,4 +27,7 @@ def test_grains_benchmark_quick_writes_json(tmp_path):
         assert p["steps"] == 20 and p["wall_s"] > 0
         rate = p["particles"] * p["steps"] / p["wall_s"]
         assert abs(p["particle_steps_per_s"] - rate) < 1e-6 * rate
-    assert report["step_time_ratio_with_grains"]["float32"] > 0
+    # the ratio is the two points' step times; 8 grains' nodes and contact do not make a step 20x dearer or free
+    ratio = report["step_time_ratio_with_grains"]["float32"]
+    assert ratio == pytest.approx(with_grains["wall_s_per_step"] / without["wall_s_per_step"], rel=1e-12)
+    assert 0.2 < ratio < 20.0, ratio

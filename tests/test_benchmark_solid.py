@@ -33,7 +33,13 @@ def test_solid_throughput_quick_writes_json(tmp_path):
     assert p["wall_s"] > 0 and abs(p["particle_steps_per_s"] - p["particles"] * p["steps"] / p["wall_s"]) < 1e-6 * \
         p["particle_steps_per_s"]
     assert p["reallocations_timed"] == 0
-    assert p["plastic_fraction_end"] > 0 and p["eps_p_max_end"] > 0  # the impact made the block yield
+    assert p["compile_and_warmup_s"] > 0 and p["particle_steps_per_s"] > 0
+    # the impact made the block yield, locally: a fraction of the particles, strains of a Taylor impact's order
+    assert 0 < p["plastic_fraction_end"] <= 1 and 0 < p["eps_p_max_end"] < 5.0
+    t0, t1 = p["sim_time_s"]
+    assert 0 <= t0 < t1 < 1e-3  # timed steps advanced the simulated time (microseconds of impact)
+    for key in ("load_average_before", "load_average_after"):
+        assert tp[key] is None or (len(tp[key]) == 3 and all(x >= 0 for x in tp[key]))
     md = subprocess.run([sys.executable, str(SCRIPT), "--markdown", "--out", str(out)], capture_output=True,
                         text=True, timeout=120, check=True).stdout
     assert "| axisymmetric | float32 |" in md
