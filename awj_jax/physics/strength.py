@@ -88,6 +88,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from awj_jax.pytree import pytree_dataclass
 from awj_jax.safe_math import safe_pow, safe_sqrt
@@ -154,7 +155,7 @@ def _log_rate_ratio(eps_dot, eps_dot0):
 
 
 def double_contraction(S):
-    """S:S [Pa^2] of deviators in the (xx, yy, xy, zz) layout. Shape (N, 4) -> (N,)."""
+    """S:S [Pa^2] of deviators in the (xx, yy, xy, zz) layout (JAX or numpy arrays). Shape (N, 4) -> (N,)."""
     return S[..., 0] ** 2 + S[..., 1] ** 2 + S[..., 3] ** 2 + 2.0 * S[..., 2] ** 2
 
 
@@ -164,6 +165,12 @@ def von_mises(S):
     Gradient-safe at S = 0 (returns 0 with zero gradient).
     """
     return safe_sqrt(1.5 * double_contraction(S))
+
+
+def von_mises_np(S):
+    """Host (numpy) twin of :func:`von_mises` for output and checks: sqrt(3/2 S:S) [Pa] in the dtype of ``S``.
+    Shape (N, 4) -> (N,)."""
+    return np.sqrt(1.5 * double_contraction(np.asarray(S)))
 
 
 def inplane(S):

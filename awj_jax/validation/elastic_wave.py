@@ -51,6 +51,7 @@ import numpy as np
 
 from awj_jax.config import load_scene
 from awj_jax.materials import resolve
+from awj_jax.physics.strength import von_mises_np
 from awj_jax.pytree import replace
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
@@ -174,7 +175,7 @@ def run(overrides=()) -> CaseResult:
     resid = np.asarray(positions) - (slope * np.asarray(times) + intercept)
     sol = state.particles.solid
     S = np.asarray(sol.S, np.float64)
-    vm = np.sqrt(1.5 * (S[:, 0] ** 2 + S[:, 1] ** 2 + S[:, 3] ** 2 + 2.0 * S[:, 2] ** 2))
+    vm = von_mises_np(S)
     return CaseResult.compare(
         "elastic-wave", "longitudinal wave speed (uniaxial strain)", float(slope), c_ref, TOLERANCE,
         particles=int(state.particles.n), steps=steps, wall_s=wall, units="m/s",
