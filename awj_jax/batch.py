@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from awj_jax import integrate
+from awj_jax import integrate, time_loop
 from awj_jax.abrasives.layouts import Layout, sample_layouts
 from awj_jax.config import Scene, scene_for_seed  # noqa: F401  (scene_for_seed re-exported)
 from awj_jax.errors import SimulationError
@@ -170,16 +170,11 @@ def build_batch(scene: Scene, seeds) -> Batch:
                  particles=parts, bodies=bodies)
 
 
-def _where_members(take, new, old):
-    """Batched pytree holding ``new``'s member b where take[b] (B,) bool, else ``old``'s."""
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(take.reshape(take.shape + (1,) * (a.ndim - 1)), a, b),
-                                  new, old)
-
-
 @functools.cache
 def _batched_advance(model, n_steps: int):
     """jit of ``n_steps`` batched steps: (params, SimState (B, ...), lists (B, ...), t_end) ->
-    (state, lists, diags name -> (B, n_steps)); no step of a member starts at or beyond t_end.
+    (state, lists, diags name -> (B, n_steps)); no step of a member starts at or beyond t_end
+    (:func:`awj_jax.time_loop.scan_steps` with ``members``).
 
     Each step is ``vmap`` of :func:`integrate.drift`, the neighbour update, and ``vmap`` of
     :func:`integrate.finish`. The update is where a plain ``vmap`` of the whole step loses: jax-md
@@ -193,32 +188,25 @@ def _batched_advance(model, n_steps: int):
     search = model.search
 
     def update(xg, nb, run):
-        return _where_members(run, jax.vmap(lambda x, n: n.update(x))(xg, nb), nb)
+        return time_loop.where_members(run, jax.vmap(lambda x, n: n.update(x))(xg, nb), nb)
 
-    def one(params, t_end, carry, _):
-        s, nb = carry
-        run = s.time < t_end  # (B,)
-        s0 = dataclasses.replace(s, dt=jnp.minimum(s.dt, t_end - s.time))
-        half, bodies = jax.vmap(lambda st: integrate.drift(model, st))(s0)
+    def step(params, s, nb, run):
+        """One batched step of the members (clipped to t_end by the time loop); ``run`` (B,): those still before it."""
+        half, bodies = jax.vmap(lambda st: integrate.drift(model, st))(s)
         xg = jax.vmap(search.grid_positions)(half.x, half.active)
         may = jnp.any(jax.vmap(search.may_rebuild)(xg, nb) & run)
         nb = jax.lax.cond(may, update, lambda xg, nb, run: nb, xg, nb, run)
-        new = jax.vmap(lambda st, h, b, n: integrate.finish(model, params, st, h, b, n))(s0, half, bodies, nb)
-        s = _where_members(run, new, s)
-        return (s, nb), jax.vmap(integrate.diagnostics)(s)
+        return jax.vmap(lambda st, h, b, n: integrate.finish(model, params, st, h, b, n))(s, half, bodies, nb), nb
 
     def chunk(params, state, nbrs, t_end):
-        (state, nbrs), diags = jax.lax.scan(functools.partial(one, params, t_end), (state, nbrs), None,
-                                            length=n_steps)
-        return state, nbrs, {k: jnp.moveaxis(v, 0, 1) for k, v in diags.items()}  # (n_steps, B) -> (B, n_steps)
+        return time_loop.scan_steps(functools.partial(step, params), integrate.diagnostics, state, nbrs, n_steps,
+                                    t_end=t_end, members=True)
 
     return jax.jit(chunk)
 
 
 @functools.cache
 def _batched_init(model):
-    from awj_jax import integrate
-
     return jax.jit(jax.vmap(lambda prm, p, nb, b: integrate.init_state(model, prm, p, nb, b),
                             in_axes=(None, 0, 0, 0)))
 

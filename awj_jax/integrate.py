@@ -21,10 +21,13 @@ and is carried in the state. All functions are pure and work under
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
 from awj_jax import inflow as inflow_lib
+from awj_jax import time_loop
 from awj_jax.physics import fluid
 from awj_jax.physics import rigid as rigid_lib
 from awj_jax.physics import solid as solid_lib
@@ -83,7 +86,9 @@ def stable_dt(model, params, parts, rates):
     return dt
 
 
-def _kick(parts, rates, half_dt):
+def kick(parts, rates, half_dt):
+    """Particles advanced by ``half_dt`` [s] with ``rates``: v += half_dt dv on kinematic particles, rho, e
+    (and the deviatoric stress S, with solids) += half_dt (drho, de, dS) on moving ones (the leap-frog half kick)."""
     m = parts.moving
     k = parts.kinematic
     parts = replace(
@@ -139,7 +144,7 @@ def drift(model, state: SimState):
     (None without grains) are kicked half a step and drifted, their nodes placed rigidly.
     """
     dt = state.dt
-    parts = _kick(state.particles, state.rates, 0.5 * dt)
+    parts = kick(state.particles, state.rates, 0.5 * dt)
     k = parts.kinematic
     x = jnp.where(k[:, None], parts.x + dt * parts.v, parts.x)
     if state.rates.shift is not None:
@@ -195,7 +200,7 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
     predicted_bodies = None
     # Seed s2.6: advance rho, v, e (and S) half a step with the old rates so that they
     # are consistent with the new positions when the new rates are evaluated.
-    predicted = _kick(half, state.rates, 0.5 * dt)
+    predicted = kick(half, state.rates, 0.5 * dt)
     if bodies is not None:
         predicted_bodies = rigid_lib.kick(bodies, 0.5 * dt)
         predicted = rigid_lib.place_nodes(model, predicted, predicted_bodies)
@@ -208,7 +213,7 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
         bodies = rigid_lib.kick(replace(bodies, A=new_bodies.A, alpha=new_bodies.alpha,
                                         contact=new_bodies.contact), 0.5 * dt)
     wall = half.boundary
-    parts = _kick(replace(half, rho=jnp.where(wall, predicted.rho, half.rho)), rates, 0.5 * dt)
+    parts = kick(replace(half, rho=jnp.where(wall, predicted.rho, half.rho)), rates, 0.5 * dt)
     if bodies is not None:
         parts = rigid_lib.place_nodes(model, parts, bodies)
     if model.summation_density:
@@ -323,22 +328,13 @@ def energy_books(state: SimState) -> dict:
     return out
 
 
-def scan_steps(model, params, state, nbrs, n_steps: int, checkpoint: bool = False):
-    """``n_steps`` leap-frog steps in one ``lax.scan``.
+def scan_steps(model, params, state, nbrs, n_steps: int, t_end=None, checkpoint: bool = False):
+    """``n_steps`` leap-frog steps in one ``lax.scan`` (:func:`awj_jax.time_loop.scan_steps`).
 
-    Returns (state, nbrs, diags) where diags maps names to arrays (n_steps,).
+    Returns (state, nbrs, diags) where diags maps names to arrays (n_steps,) (:func:`diagnostics`).
+    t_end: None, or no step starts at or beyond it and the last one ends on it.
     With ``checkpoint=True`` each step is rematerialised in the backward pass
     (memory O(n_steps * state) instead of O(n_steps * intermediates)).
     """
-
-    def body(carry, _):
-        s, nb = carry
-        s, nb = step(model, params, s, nb)
-        return (s, nb), diagnostics(s)
-
-    if checkpoint:
-        body = jax.checkpoint(body)
-    (state, nbrs), diags = jax.lax.scan(body, (state, nbrs), None, length=n_steps)
-    return state, nbrs, diags
-
-
+    return time_loop.scan_steps(functools.partial(step, model, params), diagnostics, state, nbrs, n_steps,
+                                t_end=t_end, checkpoint=checkpoint)

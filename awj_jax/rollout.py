@@ -96,24 +96,11 @@ def total_energy(rows: dict[str, np.ndarray]) -> np.ndarray | None:
 
 @functools.partial(jax.jit, static_argnums=(0, 4))
 def advance(model, params, state, nbrs, n_steps: int, t_end):
-    """``n_steps`` steps (no step starts at or beyond ``t_end``).
+    """``n_steps`` steps (no step starts at or beyond ``t_end``; the last one ends on it).
 
     Returns (state, nbrs, diags) with diags arrays of shape (n_steps,).
     """
-
-    def one(carry, _):
-        s, nb = carry
-
-        def go(args):
-            s0, nb0 = args
-            s0 = dataclasses.replace(s0, dt=jnp.minimum(s0.dt, t_end - s0.time))
-            return integrate.step(model, params, s0, nb0)
-
-        s, nb = jax.lax.cond(s.time < t_end, go, lambda a: a, (s, nb))
-        return (s, nb), integrate.diagnostics(s)
-
-    (state, nbrs), diags = jax.lax.scan(one, (state, nbrs), None, length=n_steps)
-    return state, nbrs, diags
+    return integrate.scan_steps(model, params, state, nbrs, n_steps, t_end=t_end)
 
 
 @functools.partial(jax.jit, static_argnums=(0,))

@@ -176,7 +176,7 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     print(f"  {name:13s} rebuilds per step {rate:.3f}: amortised {ph['neighbour_amortised']:.3f} ms", flush=True)
 
     # -- the right-hand side ----------------------------------------------------------------------------
-    predicted = integrate._kick(half, state.rates, 0.5 * state.dt)
+    predicted = integrate.kick(half, state.rates, 0.5 * state.dt)
     if bodies is not None:
         predicted = rigid_lib.place_nodes(model, predicted, rigid_lib.kick(bodies, 0.5 * state.dt))
     idx = nbrs.idx
