@@ -39,8 +39,8 @@ from awj_jax import integrate, time_loop
 from awj_jax.abrasives.layouts import Layout, sample_layouts
 from awj_jax.config import Scene, scene_for_seed  # noqa: F401  (scene_for_seed re-exported)
 from awj_jax.errors import SimulationError
+from awj_jax.nonfinite import nonfinite_report
 from awj_jax.pytree import replace
-from awj_jax.rollout import nonfinite_report
 from awj_jax.scene import Built, build, dtype_of, grain_layout_params
 from awj_jax.schema import ConfigError
 

@@ -42,8 +42,8 @@ from awj_jax.batch import BatchRunner, build_batch, member, seeds_mesh
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.connected import CONNECT_RADIUS_DX
 from awj_jax.kerf_history import snapshot_kerf, target_grid, target_mask
-from awj_jax.rollout import snapshot_fields
 from awj_jax.schema import ConfigError
+from awj_jax.snapshot import snapshot_fields
 
 METRICS = ("depth", "top_width", "bottom_width", "taper_deg", "removed_area", "wall_roughness", "mass_detached",
            "mass_eroded", "mass_outflow")

@@ -28,6 +28,8 @@ import numpy as np
 from awj_jax import checkpoint as ckpt
 from awj_jax import integrate
 from awj_jax.errors import SimulationError  # noqa: F401  (re-exported)
+from awj_jax.nonfinite import nonfinite_report
+from awj_jax.snapshot import snapshot_fields
 from awj_jax.state import SimState
 
 
@@ -108,51 +110,6 @@ def _sort(search, state, nbrs):
     order = search.cell_order(state.particles.x)
     state = state.permute(order)
     return state, search.rebuild(state.particles.x, nbrs, active=state.particles.active)
-
-
-def nonfinite_report(state: SimState) -> dict | None:
-    """None if every active particle is finite, else a report dict."""
-    p = state.particles
-    bad_fields = {}
-    active = np.asarray(p.active)
-    fields = {name: getattr(p, name) for name in ("x", "v", "rho", "e", "p")}
-    if p.solid is not None:
-        fields |= {"S": p.solid.S, "eps_p": p.solid.eps_p, "T": p.solid.T}
-    for name, a in fields.items():
-        a = np.asarray(a)
-        ok = np.isfinite(a) if a.ndim == 1 else np.isfinite(a).all(axis=-1)
-        bad = np.nonzero(active & ~ok)[0]
-        if len(bad):
-            bad_fields[name] = np.asarray(p.pid)[bad][:20].tolist()
-    scalars_ok = bool(np.isfinite(np.asarray(state.dt)) and np.isfinite(np.asarray(state.time)))
-    if not bad_fields and scalars_ok:
-        return None
-    return {"step": int(state.step), "time": float(state.time), "dt": float(state.dt),
-            "nonfinite_particle_ids": bad_fields}
-
-
-def snapshot_fields(state: SimState, origin) -> dict[str, np.ndarray]:
-    """Host copy of the particle fields, in particle-id order, absolute positions."""
-    p = state.particles
-    order = np.argsort(np.asarray(p.pid))
-    out = {}
-    for name in ("x", "v", "rho", "e", "p", "c", "mass", "mat", "active", "wall", "body", "pid"):
-        out[name] = np.asarray(getattr(p, name))[order]
-    if p.clamped is not None:
-        out["clamped"] = np.asarray(p.clamped)[order]
-    if p.solid is not None:
-        sol = p.solid
-        S = np.asarray(sol.S)[order]
-        # Full stress sigma = -p I + S as a (N, 3, 3) tensor (ParaView reads it as a Tensor attribute)
-        pr = out["p"]
-        z = np.zeros_like(pr)
-        out["stress"] = np.stack([S[:, 0] - pr, S[:, 2], z, S[:, 2], S[:, 1] - pr, z, z, z, S[:, 3] - pr],
-                                 axis=1).reshape(-1, 3, 3)
-        out["von_mises"] = np.sqrt(1.5 * (S[:, 0] ** 2 + S[:, 1] ** 2 + S[:, 3] ** 2 + 2.0 * S[:, 2] ** 2))
-        for name in ("eps_p", "eps_dot_p", "T", "damage", "failed"):
-            out[name] = np.asarray(getattr(sol, name))[order]
-    out["x"] = out["x"] + np.asarray(origin, dtype=out["x"].dtype)
-    return out
 
 
 @dataclasses.dataclass
