@@ -10,7 +10,8 @@ from awj_jax.config import load_scene
 from awj_jax.materials import TI6AL4V, resolve
 from awj_jax.schema import ConfigError
 from awj_jax.validation import list_cases, run_case
-from awj_jax.validation.jc_patch import reference_path, rigid_plastic_curve, velocity_gradient
+from awj_jax.validation.jc_patch_driver import velocity_gradient
+from awj_jax.validation.jc_reference import reference_path, rigid_plastic_curve
 
 CASES = ["jc-uniaxial-strain", "jc-simple-shear"]
 

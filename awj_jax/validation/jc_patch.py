@@ -6,55 +6,22 @@ Two cases on the built-in scene ``jc-patch`` (a square Ti-6Al-4V patch, plane st
   eps_xx = eps_zz = 0) up to the logarithmic strain case.uniaxial_strain = r t_end;
 * ``jc-simple-shear``: L = [[0, g], [0, 0]] (g = case.shear_rate) up to gamma = case.shear_strain = g t_end.
 
-Driver
-------
-The momentum equation is replaced by the prescribed affine motion x(t) = x_c + F(t) (X - x_c) about the
-patch centre x_c, F = exp(L t) (diag(1, exp(-r t)) and [[1, g t], [0, 1]]), with v = L (x - x_c) on every
-particle. Everything else is the SPH code path of :func:`awj_jax.integrate.step`: per step,
+Driver (:mod:`awj_jax.validation.jc_patch_driver`): the patch follows the prescribed affine motion
+x = x_c + F(t) X, v = L (x - x_c); everything else is the SPH code path of a step. The case takes case.steps
+equal steps of dt = t_end / steps (the result hardly depends on it: the worst error is the same to 1e-5
+for 100 to 1000 steps). ``wall_s`` is the time of the drive call, compilation included when the shapes
+and precision are new to the process.
 
-  S, rho, e  += dt/2 * old rates                     (first half kick)
-  x, v        = affine motion at t^{n+1}              (instead of the drift with v^{n+1/2})
-  predicted   = second half kick with the old rates, then solid.cap_to_yield
-  rates       = physics.fluid.rates(predicted)        (SPH velocity gradient -> Jaumann rate dS)
-  S, rho, e   = half state + dt/2 * new rates, p and c from the EOS
-  S, eps_p, T = solid.end_of_step (exact JC radial return with adiabatic heating)
-
-in one jit-compiled ``lax.scan`` (:func:`drive`). No wave travels (the velocity is imposed), so the
-step is not CFL-limited: the case takes case.steps equal steps of dt = t_end / steps (the result
-hardly depends on it: the worst error is the same to 1e-5 for 100 to 1000 steps). The neighbour
-list is computed once from the known motion: every pair that comes within the kernel support at
-some step (:func:`path_neighbours`); pairs outside the support add exactly zero to every SPH sum,
-so this is the list a search would give, without a search in the scan. ``wall_s`` is the time of
-the drive call, compilation included when the shapes and precision are new to the process.
+Reference (:mod:`awj_jax.validation.jc_reference`): the same J2 / Johnson-Cook model (Jaumann rate,
+overstress form of the JC rate term, adiabatic heating) for the homogeneous motion, integrated as a stiff
+ODE with Radau IIA, independent of :mod:`awj_jax.physics`; the closed-form JC curve at the rigid-plastic
+rate is reported alongside.
 
 Measured: the mean over interior particles (>= 3h from the deformed patch edge at every step: their
 kernel support is full, and so is most of that of their neighbours, whose continuity densities set
 the volumes m_j / rho_j in the velocity gradient) of the von Mises stress and of the
 stress difference sigma_yy - sigma_xx = S_yy - S_xx (uniaxial strain) or the shear stress S_xy (shear),
 at 10 equally spaced strain levels up to the final strain.
-
-Reference (independent of :mod:`awj_jax.physics`, numpy + scipy's stiff ODE solver)
-----------------------------------------------------------------------------------
-The same material model for the homogeneous deformation, written as an ODE in 3x3 tensors with
-D = sym(L), W = skew(L) (L embedded in 3D, plane strain):
-
-  dS/dt     = 2G (D - tr(D)/3 I) - 2G eps_dot_p (3/2) S / sigma_eq + W S - S W      (Jaumann)
-  deps_p/dt = eps_dot_p
-  dT/dt     = beta sigma_eq eps_dot_p / (rho cp)                                     (adiabatic)
-  drho/dt   = -rho tr(D)
-
-where eps_dot_p follows from the Johnson-Cook flow rule sigma_eq = sigma_y(eps_p, eps_dot_p, T) solved
-for the rate (the JC rate term inverted, i.e. an overstress law):
-
-  sigma_st  = (A + B eps_p^n)(1 - T*^m)
-  eps_dot_p = eps_dot0 exp((sigma_eq / sigma_st - 1) / C)   if sigma_eq > sigma_st, else 0.
-
-(At sigma_eq = sigma_st the JC rate is anywhere in [0, eps_dot0]; the jump of eps_dot0 = 4e-4 /s is
-negligible next to the driven rates.) It is integrated with Radau IIA (rtol 1e-10). In the plastic
-range it approaches the closed-form JC curve sigma_y(eps_p, eps_dot_p, T) with the rigid-plastic rate
-eps_dot_p = (2/3) r (uniaxial strain) or g / sqrt(3) (shear), which is reported alongside
-(:func:`rigid_plastic_curve`). Constants come from the scene's material record, so
-``--set materials[0].jc_b=...`` moves the reference with the run.
 
 Metric: the largest relative error, over the quantities above and the strain levels of the plastic
 part of the path (levels past twice the strain of first yield), tolerance 1 % (the issue).
@@ -72,7 +39,6 @@ different heating rho cp).
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 
@@ -82,12 +48,11 @@ import numpy as np
 
 from awj_jax.config import load_scene
 from awj_jax.materials import resolve
-from awj_jax.physics import fluid
-from awj_jax.physics import solid as solid_lib
-from awj_jax.pytree import replace
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
 from awj_jax.validation import Case, CaseResult
+from awj_jax.validation.jc_patch_driver import deformation_gradient, drive, path_neighbours, velocity_gradient
+from awj_jax.validation.jc_reference import reference_path, rigid_plastic_curve
 
 TOLERANCE = 0.01
 SCENE = "jc-patch"
@@ -95,204 +60,6 @@ SAMPLES = 10  # strain levels compared along the path
 INTERIOR_H = 3.0  # interior particles: at least this many h from the deformed patch edge
 MIN_STEPS = 50
 CASE_KEYS = ("uniaxial_rate", "uniaxial_strain", "shear_rate", "shear_strain", "steps")
-
-
-# ------------------------------------------------------------------------------------------- drive
-
-
-def velocity_gradient(kind: str, rate: float) -> np.ndarray:
-    """In-plane velocity gradient L[i, j] = dv_i/dx_j (2, 2) [1/s] of the drive."""
-    if kind == "uniaxial":
-        return np.array([[0.0, 0.0], [0.0, -rate]])
-    return np.array([[0.0, rate], [0.0, 0.0]])
-
-
-def deformation_gradient(kind: str, rate: float, t) -> np.ndarray:
-    """F(t) = exp(L t), shape t.shape + (2, 2), closed form for the two drives."""
-    t = np.asarray(t, dtype=np.float64)
-    F = np.zeros(t.shape + (2, 2))
-    F[..., 0, 0] = 1.0
-    if kind == "uniaxial":
-        F[..., 1, 1] = np.exp(-rate * t)
-    else:
-        F[..., 0, 1] = rate * t
-        F[..., 1, 1] = 1.0
-    return F
-
-
-def _kick(parts, rates, half_dt):
-    """rho, e and S advanced by half_dt with ``rates`` on moving particles (velocity is prescribed)."""
-    m = parts.moving
-    sol = parts.solid
-    return replace(
-        parts,
-        rho=jnp.where(m, parts.rho + half_dt * rates.drho, parts.rho),
-        e=jnp.where(m, parts.e + half_dt * rates.de, parts.e),
-        solid=replace(sol, S=jnp.where(m[:, None], sol.S + half_dt * rates.dS, sol.S)),
-    )
-
-
-def _interior_stats(parts, interior):
-    """Per-step record over the interior particles (mask ``interior`` (N,) bool): means and spread."""
-    sol = parts.solid
-    w = interior.astype(parts.rho.dtype)
-    count = jnp.sum(w)
-
-    def mean(a):
-        return jnp.sum(w * a) / count
-
-    S = sol.S
-    seq = jnp.sqrt(1.5 * (S[:, 0] ** 2 + S[:, 1] ** 2 + S[:, 3] ** 2 + 2.0 * S[:, 2] ** 2))
-    big = jnp.asarray(jnp.inf, seq.dtype)
-    return {"S": jnp.stack([mean(S[:, k]) for k in range(4)]), "seq": mean(seq),
-            "seq_min": jnp.min(jnp.where(interior, seq, big)), "seq_max": jnp.max(jnp.where(interior, seq, -big)),
-            "eps_p": mean(sol.eps_p), "T": mean(sol.T), "rho": mean(parts.rho),
-            "n_failed": jnp.sum(sol.failed.astype(jnp.int32))}
-
-
-@functools.partial(jax.jit, static_argnums=0)
-def drive(model, params, parts, idx, L, F_seq, X, centre, dt, interior):
-    """Run the driven patch through ``F_seq`` (n, 2, 2): one step per deformation gradient.
-
-    parts: Particles at t = 0 (any velocity); idx (N, K) Dense neighbour index valid along the whole
-    path (:func:`path_neighbours`); L (2, 2) [1/s]; X (N, 2) [m] initial positions relative to
-    ``centre`` (2,) [m] (state frame); dt [s]; interior (N,) bool.
-    Returns (Particles at t_end, dict of per-step arrays of the interior).
-    """
-    L = L.astype(parts.x.dtype)
-
-    def motion(F):
-        d = X @ F.T
-        return centre + d, d @ L.T  # x = x_c + F X, v = L (x - x_c)
-
-    x0, v0 = motion(jnp.eye(2, dtype=X.dtype))
-    materials = params.materials
-    rates, parts = fluid.rates(model, params, replace(parts, x=x0, v=v0), idx)
-
-    def body(carry, F):
-        parts, rates = carry
-        half = _kick(parts, rates, 0.5 * dt)
-        x, v = motion(F)
-        half = replace(half, x=x, v=v)
-        predicted = _kick(half, rates, 0.5 * dt)
-        if model.plasticity:
-            predicted = solid_lib.cap_to_yield(materials, predicted)
-        rates, _ = fluid.rates(model, params, predicted, idx)
-        parts = _kick(half, rates, 0.5 * dt)
-        p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
-        parts = solid_lib.end_of_step(model, materials, replace(parts, p=p, c=c), dt)
-        return (parts, rates), _interior_stats(parts, interior)
-
-    (parts, _), hist = jax.lax.scan(body, (parts, rates), F_seq)
-    return parts, hist
-
-
-def path_neighbours(X, F_seq, cutoff, width_multiple=16):
-    """Dense neighbour index (N, K) holding every pair that comes within ``cutoff`` at some step.
-
-    X (N, 2) reference positions [m]; F_seq (n, 2, 2) deformation gradients along the path. Pairs
-    beyond the kernel support contribute exactly zero to every SPH sum (their kernel and gradient
-    vanish), so this one list serves the whole run and the scan needs no neighbour search. Padding
-    entries hold N; K is rounded up to ``width_multiple`` (cases with the same K share one compile).
-    """
-    from scipy.spatial import cKDTree
-
-    n = len(X)
-    s_min = np.linalg.svd(F_seq, compute_uv=False).min()  # |F dX| >= s_min |dX|
-    cand = cKDTree(X).query_pairs(cutoff / s_min * (1.0 + 1e-9), output_type="ndarray")
-    d = X[cand[:, 0]] - X[cand[:, 1]]
-    r2 = np.full(len(cand), np.inf)
-    for F in F_seq:
-        r2 = np.minimum(r2, np.sum((d @ F.T) ** 2, axis=1))
-    cand = cand[r2 < cutoff**2]
-    pairs = np.concatenate([cand, cand[:, ::-1]])
-    counts = np.bincount(pairs[:, 0], minlength=n)
-    k = max(int(counts.max()), 1)
-    k = -(-k // width_multiple) * width_multiple
-    idx = np.full((n, k), n, dtype=np.int64)
-    order = np.argsort(pairs[:, 0], kind="stable")
-    pairs = pairs[order]
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    slot = np.arange(len(pairs)) - start[pairs[:, 0]]
-    idx[pairs[:, 0], slot] = pairs[:, 1]
-    return idx
-
-
-# --------------------------------------------------------------------------------------- reference
-
-
-def _flow(material):
-    """Closures (static_stress(eps_p, T), overstress_rate(seq, eps_p, T)) of the JC constants."""
-    A, B, n, C, m = material.jc_a, material.jc_b, material.jc_n, material.jc_c, material.jc_m
-    t_room, t_melt, eps0 = material.t_room, material.t_melt, material.eps_dot0
-
-    def static_stress(eps_p, T):
-        t_star = min(max((T - t_room) / (t_melt - t_room), 0.0), 1.0)
-        return (A + B * max(eps_p, 0.0) ** n) * (1.0 - t_star**m)
-
-    def rate(seq, eps_p, T):
-        st = static_stress(eps_p, T)
-        if st <= 0.0:
-            return 0.0 if seq <= 0.0 else math.inf
-        if seq <= st:
-            return 0.0
-        return eps0 * math.exp(min((seq / st - 1.0) / C, 60.0))  # cap: only Newton trial states get there
-
-    return static_stress, rate
-
-
-def reference_path(material, L2, times):
-    """J2 / Johnson-Cook ODE of the module docstring for the homogeneous motion with gradient L2 (2, 2).
-
-    material: :class:`~awj_jax.materials.Material` (Johnson-Cook, C > 0); times (k,) [s], increasing.
-    Returns dict of arrays over ``times``: S (k, 3, 3) [Pa], seq (k,) [Pa], eps_p (k,), T (k,) [K],
-    rho (k,) [kg/m^3].
-    """
-    from scipy.integrate import solve_ivp
-
-    G, beta, cp = material.shear_modulus, material.taylor_quinney, material.cp
-    L = np.zeros((3, 3))
-    L[:2, :2] = L2
-    D = 0.5 * (L + L.T)
-    W = 0.5 * (L - L.T)
-    Dev = D - np.trace(D) / 3.0 * np.eye(3)
-    trD = np.trace(D)
-    _, rate = _flow(material)
-    s_scale = material.jc_a  # stress unit of the state vector
-
-    def rhs(_, y):
-        S = y[:9].reshape(3, 3) * s_scale
-        eps_p, T, rho = y[9], y[10], y[11]
-        seq = math.sqrt(1.5 * float(np.sum(S * S)))
-        edp = rate(seq, eps_p, T)
-        dS = 2.0 * G * Dev + W @ S - S @ W
-        if edp > 0.0:
-            dS = dS - 2.0 * G * edp * 1.5 * S / seq
-        dT = beta * seq * edp / (rho * cp)
-        return np.concatenate([dS.ravel() / s_scale, [edp, dT, -rho * trD]])
-
-    y0 = np.concatenate([np.zeros(9), [0.0, material.t_room, material.rho0]])
-    atol = np.concatenate([np.full(9, 1e-12), [1e-13, 1e-9, 1e-9]])
-    with np.errstate(over="ignore", invalid="ignore"):  # far-off Newton trial states are rejected by Radau
-        sol = solve_ivp(rhs, (0.0, float(times[-1])), y0, method="Radau", t_eval=np.asarray(times, float),
-                        rtol=1e-10, atol=atol)
-    if not sol.success:
-        raise RuntimeError(f"reference ODE failed: {sol.message}")
-    y = sol.y.T
-    S = y[:, :9].reshape(-1, 3, 3) * s_scale
-    S = 0.5 * (S + np.swapaxes(S, 1, 2))
-    seq = np.sqrt(1.5 * np.sum(S * S, axis=(1, 2)))
-    return {"S": S, "seq": seq, "eps_p": y[:, 9], "T": y[:, 10], "rho": y[:, 11]}
-
-
-def rigid_plastic_curve(material, eps_p, eps_dot_p, T):
-    """Closed-form Johnson-Cook flow stress sigma_y(eps_p, eps_dot_p, T) [Pa] (numpy, scalars or arrays)."""
-    t_star = np.clip((np.asarray(T) - material.t_room) / (material.t_melt - material.t_room), 0.0, 1.0)
-    rate = 1.0 + material.jc_c * np.log(np.maximum(np.asarray(eps_dot_p) / material.eps_dot0, 1.0))
-    return (material.jc_a + material.jc_b * np.asarray(eps_p) ** material.jc_n) * rate * (1.0 - t_star**material.jc_m)
-
-
-# ------------------------------------------------------------------------------------- the cases
 
 
 def _case_params(scene, kind):
