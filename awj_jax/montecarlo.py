@@ -46,9 +46,9 @@ from awj_jax.connected import CONNECT_RADIUS_DX
 from awj_jax.io import attr_value, read_attr
 from awj_jax.kerf_history import snapshot_kerf, target_grid, target_mask
 from awj_jax.material_record import scene_record
-from awj_jax.rollout import snapshot_fields
 from awj_jax.scene import material_names
 from awj_jax.schema import ConfigError
+from awj_jax.snapshot import snapshot_fields
 
 METRICS = ("depth", "top_width", "bottom_width", "taper_deg", "removed_area", "wall_roughness", "mass_detached",
            "mass_eroded", "mass_outflow")
