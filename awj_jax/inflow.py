@@ -190,7 +190,7 @@ def feed(model, params, inflow: InflowState, parts, rates, bodies, time):
     mat = jnp.full((1,), inlet.material, jnp.int32)
     rho0 = table.rho0[inlet.material].astype(dtype)
     e0 = jnp.zeros((), dtype)
-    p0, c0 = table.pressure_and_sound_speed(mat, rho0[None], e0[None])
+    p0, c0 = table.pressure_and_sound_speed(model.kinds, mat, rho0[None], e0[None])
     m_new = rho0 * (dx * dx)
 
     def put(a, value):

@@ -200,7 +200,7 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
         predicted_bodies = rigid_lib.kick(bodies, 0.5 * dt)
         predicted = rigid_lib.place_nodes(model, predicted, predicted_bodies)
     if model.plasticity:
-        predicted = solid_lib.cap_to_yield(materials, predicted)
+        predicted = solid_lib.cap_to_yield(model.kinds, materials, predicted)
     rates, predicted, new_bodies = _rates_and_bodies(model, params, predicted, nbrs.idx, predicted_bodies)
     if model.inflow is not None:  # the inlet band moves at the jet's velocity: the inlet takes up its forces
         rates, new_bodies, inlet_force = inflow_lib.hold(model, state.inflow.waiting, predicted, rates, new_bodies)
@@ -215,7 +215,7 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
         # density (hence p, c) is a function of the new positions only
         parts = replace(parts, rho=predicted.rho, p=predicted.p, c=predicted.c)
     else:
-        p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
+        p, c = materials.pressure_and_sound_speed(model.kinds, parts.mat, parts.rho, parts.e)
         parts = replace(parts, p=jnp.where(wall, predicted.p, p), c=c)
     if model.solids:
         parts = solid_lib.end_of_step(model, materials, parts, dt)

@@ -3,9 +3,11 @@
 :class:`MaterialTable` holds every constant of the scene's M materials as an array of shape (M,), one
 leaf per constant, named as the :class:`~awj_jax.materials.Material` field it comes from (so a fit names
 ``materials.<name>.jc_a``). Per-particle constants are a gather by material id (``Particles.mat``).
-What the step compiles is static: which equations of state occur, and which materials have strength,
-plasticity and failure (tuples of Python values, part of the compiled program). The numbers are traced:
-changing one does not recompile, and the step can be differentiated with respect to any of them.
+What the step compiles is static and lives in the :class:`~awj_jax.model.Model`, not here:
+:class:`~awj_jax.model.MaterialKinds` (``Model.kinds``) says which equation of state each material has and which have
+strength, plasticity and failure (tuples of Python values, part of the compiled program). The table holds
+the numbers only, all traced: changing one does not recompile, and the step can be differentiated with
+respect to any of them. Its methods that depend on the kinds take them as their first argument.
 
 Each constant is held once. The Johnson-Cook strength and damage records of
 :mod:`awj_jax.physics.strength` and :mod:`awj_jax.physics.damage` are views built from the flat columns
@@ -22,6 +24,7 @@ import numpy as np
 
 from awj_jax import eos as eos_lib
 from awj_jax.materials import EOS_KINDS, Material
+from awj_jax.model import MaterialKinds
 from awj_jax.physics.damage import JohnsonCookDamageParams
 from awj_jax.physics.strength import JohnsonCookParams
 from awj_jax.pytree import pytree_dataclass, static_field
@@ -41,8 +44,8 @@ class MaterialTable:
     s2, s3, tait_gamma, p_background, p_min, viscosity, shear_modulus, jc_a, jc_b, jc_n, jc_c, jc_m,
     eps_dot0, t_room, t_melt, cp, taylor_quinney, jc_d1 .. jc_d5.
 
-    Static: names (M,), eos_id (M,) index into EOS_KINDS, eos_kinds (the kinds that occur, compiled),
-    solid / plastic / failing (M,) bool per material.
+    Static: names (M,), the labels a parameter path uses (``materials.<name>.<field>``). What each
+    material compiles is :class:`~awj_jax.model.MaterialKinds`.
     """
 
     rho0: jnp.ndarray
@@ -73,34 +76,12 @@ class MaterialTable:
     jc_d4: jnp.ndarray
     jc_d5: jnp.ndarray
     names: tuple = static_field()
-    eos_id: tuple = static_field()
-    eos_kinds: tuple = static_field()
-    solid: tuple = static_field(default=())
-    plastic: tuple = static_field(default=())
-    failing: tuple = static_field(default=())
-
-    @property
-    def has_solids(self) -> bool:
-        return any(self.solid)
-
-    @property
-    def has_plasticity(self) -> bool:
-        return any(self.plastic)
-
-    @property
-    def has_failure(self) -> bool:
-        return any(self.failing)
 
     @classmethod
     def build(cls, materials: tuple[Material, ...], dtype) -> MaterialTable:
         """Stack ``materials`` (in ``Particles.mat`` order) into a table of ``dtype`` arrays."""
         cols = {c: jnp.asarray(np.array([getattr(m, c) for m in materials], float), dtype=dtype) for c in COLUMNS}
-        return cls(**cols, names=tuple(m.name for m in materials),
-                   eos_id=tuple(EOS_KINDS.index(m.eos) for m in materials),
-                   eos_kinds=tuple(k for k in EOS_KINDS if any(m.eos == k for m in materials)),
-                   solid=tuple(m.is_solid for m in materials),
-                   plastic=tuple(m.strength == "johnson-cook" for m in materials),
-                   failing=tuple(m.failure == "johnson-cook" for m in materials))
+        return cls(**cols, names=tuple(m.name for m in materials))
 
     def index(self, name: str) -> int:
         """Row of material ``name``; KeyError naming the scene's materials otherwise."""
@@ -111,8 +92,7 @@ class MaterialTable:
     def _mask(self, flags):
         return jnp.asarray(np.asarray(flags, bool))
 
-    @property
-    def jc(self) -> JohnsonCookParams:
+    def jc(self, kinds: MaterialKinds) -> JohnsonCookParams:
         """Strength constants (M,) as :class:`JohnsonCookParams`; A = NO_YIELD where a material is not plastic.
 
         Rows of materials without plasticity get harmless stand-ins (B = C = 0, n = m = 1, eps_dot0 = cp = 1,
@@ -120,7 +100,7 @@ class MaterialTable:
         are masked, and a fluid's G = 0 or eps_dot0 = 0 would make 0/0 whose NaN derivative leaks through the
         mask (a masked NaN still poisons a gradient). The solid rows read their own leaves.
         """
-        on, solid = self._mask(self.plastic), self._mask(self.solid)
+        on, solid = self._mask(kinds.plastic), self._mask(kinds.solid)
 
         def own(leaf, stand_in):
             return jnp.where(on, leaf, stand_in)
@@ -131,27 +111,26 @@ class MaterialTable:
             T_room=self.t_room, T_melt=own(self.t_melt, self.t_room + 1.0), cp=own(self.cp, 1.0), rho0=self.rho0,
             taylor_quinney=own(self.taylor_quinney, 0.0))
 
-    @property
-    def damage(self) -> JohnsonCookDamageParams:
+    def damage(self, kinds: MaterialKinds) -> JohnsonCookDamageParams:
         """Failure constants (M,); D1 = NO_FAILURE, D2..D5 = 0, eps_dot0 = 1 and T_melt = T_room + 1 where a
         material has no failure model (finite stand-ins, as in :attr:`jc`)."""
-        on = self._mask(self.failing)
+        on = self._mask(kinds.failing)
         return JohnsonCookDamageParams(
             D1=jnp.where(on, self.jc_d1, NO_FAILURE), D2=jnp.where(on, self.jc_d2, 0.0),
             D3=jnp.where(on, self.jc_d3, 0.0), D4=jnp.where(on, self.jc_d4, 0.0),
             D5=jnp.where(on, self.jc_d5, 0.0), eps_dot0=jnp.where(on, self.eps_dot0, 1.0), T_room=self.t_room,
             T_melt=jnp.where(on, self.t_melt, self.t_room + 1.0))
 
-    def pressure_fn(self, mat):
+    def pressure_fn(self, kinds: MaterialKinds, mat):
         """Return ``f(rho, e) -> p`` for particles of material ids ``mat`` (N,)."""
         g = {f: getattr(self, f)[mat] for f in (
             "rho0", "c0", "gamma0", "a", "s1", "s2", "s3", "tait_gamma", "p_background", "p_min")}
-        eos_id = jnp.asarray(self.eos_id, jnp.int32)[mat] if len(self.eos_kinds) > 1 else None
-        kinds = self.eos_kinds
+        eos_kinds = kinds.eos_kinds
+        eos_id = jnp.asarray(kinds.eos_id, jnp.int32)[mat] if len(eos_kinds) > 1 else None
 
         def f(rho, e):
             out = None
-            for kind in kinds:
+            for kind in eos_kinds:
                 if kind == "mie-gruneisen":
                     p = eos_lib.mie_gruneisen(rho, e, g["rho0"], g["c0"], g["gamma0"], g["a"],
                                               g["s1"], g["s2"], g["s3"], g["p_min"])
@@ -164,18 +143,14 @@ class MaterialTable:
 
         return f
 
-    def pressure_and_sound_speed(self, mat, rho, e):
+    def pressure_and_sound_speed(self, kinds: MaterialKinds, mat, rho, e):
         """(p, c), each (N,), for particles of material ``mat``.
 
         For solids c is the longitudinal speed, c^2 = c_bulk^2 + 4 G / (3 rho), which bounds the
         time step and scales the artificial viscosity.
         """
         c_floor = 0.1 * self.c0[mat]
-        p, c = eos_lib.pressure_and_sound_speed(self.pressure_fn(mat), rho, e, c_floor)
-        if self.has_solids:
+        p, c = eos_lib.pressure_and_sound_speed(self.pressure_fn(kinds, mat), rho, e, c_floor)
+        if kinds.has_solids:
             c = jnp.sqrt(c * c + (4.0 / 3.0) * self.shear_modulus[mat] / rho)
         return p, c
-
-    def is_solid(self, mat):
-        """(N,) bool: particle material has a deviatoric stress."""
-        return jnp.asarray(self.solid)[mat]

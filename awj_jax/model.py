@@ -12,8 +12,65 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax.numpy as jnp
+
 from awj_jax.kernels import SUPPORT, get_kernel
+from awj_jax.materials import EOS_KINDS, Material
 from awj_jax.neighbors import Domain, NeighborSearch
+
+
+@dataclasses.dataclass(frozen=True)
+class MaterialKinds:
+    """What a scene's M materials compile, per table row (``Particles.mat`` order): static and hashable.
+
+    eos      (M,) equation-of-state kind of each material (one of materials.EOS_KINDS)
+    solid    (M,) bool: the material has a deviatoric stress
+    plastic  (M,) bool: Johnson-Cook plasticity
+    failing  (M,) bool: Johnson-Cook failure
+    """
+
+    eos: tuple[str, ...] = ()
+    solid: tuple[bool, ...] = ()
+    plastic: tuple[bool, ...] = ()
+    failing: tuple[bool, ...] = ()
+
+    @classmethod
+    def of(cls, materials: tuple[Material, ...]) -> MaterialKinds:
+        """The kinds of ``materials`` (config records, in ``Particles.mat`` order)."""
+        return cls(eos=tuple(m.eos for m in materials), solid=tuple(m.is_solid for m in materials),
+                   plastic=tuple(m.strength == "johnson-cook" for m in materials),
+                   failing=tuple(m.failure == "johnson-cook" for m in materials))
+
+    @property
+    def count(self) -> int:
+        """M, the number of materials."""
+        return len(self.eos)
+
+    @property
+    def eos_kinds(self) -> tuple[str, ...]:
+        """The EOS kinds that occur, in EOS_KINDS order (each compiles its own branch)."""
+        return tuple(k for k in EOS_KINDS if k in self.eos)
+
+    @property
+    def eos_id(self) -> tuple[int, ...]:
+        """(M,) index of each material's EOS kind in EOS_KINDS."""
+        return tuple(EOS_KINDS.index(k) for k in self.eos)
+
+    @property
+    def has_solids(self) -> bool:
+        return any(self.solid)
+
+    @property
+    def has_plasticity(self) -> bool:
+        return any(self.plastic)
+
+    @property
+    def has_failure(self) -> bool:
+        return any(self.failing)
+
+    def is_solid(self, mat):
+        """(N,) bool: particle material ``mat`` (N,) has a deviatoric stress."""
+        return jnp.asarray(self.solid)[mat]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,15 +137,13 @@ class Model:
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
     row_block      rows per block of the pair passes (0: all rows at once)
     parking        neighbour-list parking slots for inactive particles (N; 0: none)
-    solids         some material has a deviatoric stress (compiles the stress terms)
-    plasticity     some material is Johnson-Cook elasto-plastic (compiles the radial return)
-    failure        some material has Johnson-Cook failure (compiles damage and erosion)
+    kinds          :class:`MaterialKinds`: what each material compiles (EOS kind, strength, plasticity,
+                   failure); the scene-level switches solids, plasticity, failure and interfaces follow from it
     damage_softening  smooth damage relaxation over a band of D (Params.numerics.damage_band; else the switch)
     artificial_stress  compile Monaghan's artificial stress (Params.numerics.artificial_stress, _exponent)
     gradient_correction  linearly corrected velocity gradient for the stress rate
     axisymmetric   r-z geometry (x = r, y = z; axis at x = 0)
     mirror_x, mirror_y  symmetry (mirror) planes at x = 0 / y = 0 of the state coordinates
-    interfaces     more than one material: compile the interface forms of the pair terms
     clamps         the scene has clamped particles
     rigid          the scene has rigid bodies (abrasive grains): compiles the body dynamics and the
                    node-fluid coupling
@@ -122,16 +177,13 @@ class Model:
     summation_density: bool = False
     row_block: int = 0
     parking: int = 0
-    solids: bool = False
-    plasticity: bool = False
-    failure: bool = False
+    kinds: MaterialKinds = MaterialKinds()
     damage_softening: bool = False
     artificial_stress: bool = False
     gradient_correction: bool = False
     axisymmetric: bool = False
     mirror_x: bool = False
     mirror_y: bool = False
-    interfaces: bool = False
     clamps: bool = False
     rigid: bool = False
     contact: bool = False
@@ -142,6 +194,26 @@ class Model:
     node_acceleration: bool = False
     inflow: Inlet | None = None
     plastic_rows: int = 0
+
+    @property
+    def solids(self) -> bool:
+        """Some material has a deviatoric stress: compiles the stress terms."""
+        return self.kinds.has_solids
+
+    @property
+    def plasticity(self) -> bool:
+        """Some material is Johnson-Cook elasto-plastic: compiles the radial return."""
+        return self.kinds.has_plasticity
+
+    @property
+    def failure(self) -> bool:
+        """Some material has Johnson-Cook failure: compiles damage and erosion."""
+        return self.kinds.has_failure
+
+    @property
+    def interfaces(self) -> bool:
+        """More than one material: compiles the interface forms of the pair terms."""
+        return self.kinds.count > 1
 
     @property
     def contact_h(self) -> float:

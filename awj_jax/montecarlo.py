@@ -70,7 +70,7 @@ class _KerfSampler:
     """on_sample callback: the kerf of every member at a sample time."""
 
     def __init__(self, batch):
-        self.solid = np.asarray(batch.params.materials.solid, bool)
+        self.solid = np.asarray(batch.model.kinds.solid, bool)
         self.origin = batch.origin
         self.dx = float(batch.scene.discretisation.dx)
         self.grid = {}  # member -> (edges, surface0)

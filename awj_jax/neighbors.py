@@ -33,6 +33,12 @@ from jax_md.partition import PartitionErrorCode
 CELL_MARGIN = 3.05  # cells per side needed for jax-md to keep its cell list
 
 
+def minimum_image(d, length: float, periodic: bool):
+    """One component of a separation under the minimum-image convention: d - L round(d / L) along a periodic
+    axis of length L [m], d itself along a bounded one. Any shape; the one place the convention is written."""
+    return d - length * jnp.round(d / length) if periodic else d
+
+
 @dataclasses.dataclass(frozen=True)
 class Domain:
     """Static simulation box. ``box`` lengths [m]; ``periodic`` per axis."""
@@ -41,12 +47,9 @@ class Domain:
     periodic: tuple[bool, bool] = (False, False)
 
     def displacement(self, xa, xb):
-        """Minimum-image x_a - x_b, shape (..., 2)."""
+        """Minimum-image x_a - x_b, shape (..., 2) (:func:`minimum_image` per axis)."""
         d = xa - xb
-        box = jnp.asarray(self.box, dtype=d.dtype)
-        wrapped = d - box * jnp.round(d / box)
-        mask = jnp.asarray(self.periodic)
-        return jnp.where(mask, wrapped, d)
+        return jnp.stack([minimum_image(d[..., a], self.box[a], self.periodic[a]) for a in (0, 1)], axis=-1)
 
     def wrap(self, x):
         """Map positions (N,2) back into the box along periodic axes."""

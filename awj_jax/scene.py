@@ -33,7 +33,7 @@ from awj_jax.config import Scene, check_lattice, inflow_grains
 from awj_jax.kernels import SUPPORT
 from awj_jax.material_table import MaterialTable
 from awj_jax.materials import resolve
-from awj_jax.model import Inlet, Model
+from awj_jax.model import Inlet, MaterialKinds, Model
 from awj_jax.neighbors import Domain
 from awj_jax.params import InitialParams, NumericParams, Params
 from awj_jax.physics.rigid import make_bodies
@@ -103,11 +103,12 @@ def resolve_row_block(requested: int) -> int:
     return CPU_ROW_BLOCK if jax.default_backend() == "cpu" else 0
 
 
-def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: MaterialTable | None = None,
+def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: MaterialKinds | None = None,
                 has_clamps: bool = False, contact: bool = False, contact_moduli: tuple[int, ...] = (),
                 contact_grain_modulus: float = 0.0, n_nodes: int = 0, inlet: Inlet | None = None,
                 n_plastic: int = 0) -> Model:
     """The static half of ``scene``: which terms compile, and the discretisation."""
+    kinds = MaterialKinds() if kinds is None else kinds
     n = scene.numerics
     h = scene.h
     size = scene.domain.size
@@ -131,16 +132,13 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, materials: 
         summation_density=n.density == "summation",
         row_block=resolve_row_block(n.row_block),
         parking=int(n_particles),
-        solids=bool(materials is not None and materials.has_solids),
-        plasticity=bool(materials is not None and materials.has_plasticity),
-        failure=bool(materials is not None and materials.has_failure),
-        damage_softening=bool(materials is not None and materials.has_failure and n.damage_band > 0.0),
+        kinds=kinds,
+        damage_softening=kinds.has_failure and n.damage_band > 0.0,
         artificial_stress=n.artificial_stress > 0.0,
         gradient_correction=n.gradient_correction,
         axisymmetric=scene.domain.geometry == "axisymmetric",
         mirror_x=scene.domain.mirror_x,
         mirror_y=scene.domain.symmetry_y,
-        interfaces=bool(materials is not None and len(materials.names) > 1),
         clamps=has_clamps,
         rigid=bool(scene.grains),
         contact=contact,
@@ -239,7 +237,8 @@ def build(scene: Scene, layouts=None) -> Built:
     mat = np.concatenate(mat) if xs else np.zeros(0, int)
     wall = np.concatenate(wall) if xs else np.zeros(0, bool)
     block = np.concatenate(block) if xs else np.zeros(0, int)
-    _check_scene_physics(scene, table)
+    kinds = MaterialKinds.of(mats)
+    _check_scene_physics(scene, kinds)
 
     grains = None
     body = np.full(len(x), -1)
@@ -274,10 +273,10 @@ def build(scene: Scene, layouts=None) -> Built:
         offset = np.concatenate([offset, np.zeros((spare, 2))])
     n = len(x)
     contact, moduli, grain_modulus, stiffness = _contact_settings(scene, mats, wall, mat, body)
-    model = build_model(scene, has_walls=bool(wall.any()), n_particles=n, materials=table,
+    model = build_model(scene, has_walls=bool(wall.any()), n_particles=n, kinds=kinds,
                         has_clamps=bool(clamp.any()), contact=contact, contact_moduli=moduli,
                         contact_grain_modulus=grain_modulus, n_nodes=int((body >= 0).sum()), inlet=inlet,
-                        n_plastic=int(np.asarray(table.plastic, bool)[mat].sum()) if table.plastic else 0)
+                        n_plastic=int(np.asarray(kinds.plastic, bool)[mat].sum()))
     params = build_params(scene, table, stiffness)
 
     def f(a):
@@ -293,7 +292,7 @@ def build(scene: Scene, layouts=None) -> Built:
         area[n - spare:] = 0.0  # spare slots are massless until fed
     zeros = f(np.zeros(n))
     solid = None
-    if table.has_solids:
+    if kinds.has_solids:
         solid = SolidState(S=f(np.zeros((n, 4))), eps_p=zeros, eps_dot_p=zeros, T=zeros, damage=zeros,
                            failed=jnp.zeros(n, dtype=bool))
     template = Particles(
@@ -632,7 +631,7 @@ def _check_duplicates(x, dx):
         raise ConfigError(f"blocks overlap: {len(keys) - len(uniq)} lattice sites are claimed by two blocks")
 
 
-def _check_scene_physics(scene, table):
+def _check_scene_physics(scene, kinds):
     n = scene.numerics
     axi = scene.domain.geometry == "axisymmetric"
     if axi and n.viscosity:
@@ -641,11 +640,11 @@ def _check_scene_physics(scene, table):
         raise ConfigError("numerics.density = 'summation' is not available for geometry = 'axisymmetric'")
     if (scene.domain.mirror_x or scene.domain.symmetry_y) and n.density == "summation":
         raise ConfigError("numerics.density = 'summation' is not available with symmetry planes")
-    if table.has_solids and n.shifting > 0.0:
+    if kinds.has_solids and n.shifting > 0.0:
         raise ConfigError(f"numerics.shifting = {n.shifting} is for enclosed fluid flows; it must be 0 in "
                           "scenes with solids (it would move material points relative to their stress)")
     if scene.grains and n.contact_reach > 2.0 * scene.discretisation.h_factor + 1e-12:
         raise ConfigError(f"numerics.contact_reach = {n.contact_reach} must be <= 2 h / dx = "
                           f"{2.0 * scene.discretisation.h_factor} (the neighbour search reaches 2 h)")
-    if table.has_solids and n.density == "summation":
+    if kinds.has_solids and n.density == "summation":
         raise ConfigError("numerics.density = 'summation' is not available in scenes with solids")

@@ -196,7 +196,7 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
             record(f"rates_minus_{term}", ph["rates"] / 1e3 - clock(rates_of(m), predicted, idx, repeats=repeats))
     if model.rigid and not model.walls:
         nodes = jnp.nonzero(predicted.rigid, size=model.n_nodes, fill_value=n - 1)[0]
-        fl = predicted.moving & inter & ~params.materials.is_solid(predicted.mat)
+        fl = predicted.moving & inter & ~model.kinds.is_solid(predicted.mat)
         shep = jax.jit(lambda p, i: map_rows(model.row_block, lambda ib, r: walls_lib.shepard(
             model, p, build_pairs(model, p.x, inter, ib, nodes[r]), fl, accel, None), i[nodes]))
         record("node_shepard", clock(shep, predicted, idx, repeats=repeats))
@@ -204,7 +204,7 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     # -- strength, rigid bodies, inflow, time step, diagnostics ----------------------------------------
     mats = params.materials
     if model.plasticity:
-        record("cap_to_yield", clock(jax.jit(lambda p: solid_lib.cap_to_yield(mats, p)), predicted,
+        record("cap_to_yield", clock(jax.jit(lambda p: solid_lib.cap_to_yield(model.kinds, mats, p)), predicted,
                                      repeats=repeats))
     if model.solids:
         record("end_of_step", clock(jax.jit(lambda p, dt: solid_lib.end_of_step(model, mats, p, dt)),

@@ -1,9 +1,35 @@
-"""Shared fixtures: small scenes built in code, float64 switched on per test."""
+"""Shared fixtures: float64 switched on per test, and the float64 switch scoped to the test that set it.
+
+JAX's x64 mode is process-wide, and building a float64 scene switches it on (awj_jax.scene.dtype_of).
+Two autouse fixtures keep one test's setting from reaching another: each module starts with the setting
+the process had before it and gives it back at its end, and each test gives back the setting it found
+(after the module's own fixtures ran, so a module whose fixture builds a float64 scene keeps float64 for
+its tests, and only for them).
+"""
 
 from __future__ import annotations
 
 import jax
 import pytest
+
+
+def _restore(old: bool) -> None:
+    if jax.config.jax_enable_x64 != old:
+        jax.config.update("jax_enable_x64", old)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _x64_per_module():
+    old = jax.config.jax_enable_x64
+    yield
+    _restore(old)
+
+
+@pytest.fixture(autouse=True)
+def _x64_per_test():
+    old = jax.config.jax_enable_x64
+    yield
+    _restore(old)
 
 
 @pytest.fixture
@@ -12,4 +38,4 @@ def x64():
     old = jax.config.jax_enable_x64
     jax.config.update("jax_enable_x64", True)
     yield
-    jax.config.update("jax_enable_x64", old)
+    _restore(old)

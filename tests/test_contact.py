@@ -91,7 +91,7 @@ upper = [1.0e-3, 1.0e-3]
 """
     prep = prepare(parse_scene(text))
     p = prep.built.particles
-    g = np.asarray(contact.groups(prep.built.materials, p))
+    g = np.asarray(contact.groups(prep.built.model.kinds, p))
     body = np.asarray(p.body)
     mat = np.asarray(p.mat)
     names = prep.built.materials.names

@@ -7,6 +7,7 @@ import pytest
 from awj_jax import eos
 from awj_jax.material_table import MaterialTable
 from awj_jax.materials import WATER
+from awj_jax.model import MaterialKinds
 
 W = WATER
 
@@ -36,13 +37,13 @@ def test_mie_gruneisen_tension_and_cavitation(x64):
 
 
 def test_sound_speed_at_reference_state_is_c0(x64):
-    table = MaterialTable.build([W], jnp.float64)
+    table, kinds = MaterialTable.build([W], jnp.float64), MaterialKinds.of([W])
     mat = jnp.zeros(3, jnp.int32)
-    p, c = table.pressure_and_sound_speed(mat, jnp.full(3, 1000.0), jnp.zeros(3))
+    p, c = table.pressure_and_sound_speed(kinds, mat, jnp.full(3, 1000.0), jnp.zeros(3))
     np.testing.assert_allclose(np.asarray(p), 0.0, atol=1e-9)
     np.testing.assert_allclose(np.asarray(c), 1480.0, rtol=1e-12)
     # compressed water is stiffer
-    _, c2 = table.pressure_and_sound_speed(mat, jnp.full(3, 1100.0), jnp.zeros(3))
+    _, c2 = table.pressure_and_sound_speed(kinds, mat, jnp.full(3, 1100.0), jnp.zeros(3))
     assert float(c2[0]) > 1480.0 * 1.2
 
 
@@ -53,11 +54,11 @@ def test_tait_and_linear(x64):
 
 
 def test_density_from_pressure_inverts_eos(x64):
-    table = MaterialTable.build([W], jnp.float64)
+    table, kinds = MaterialTable.build([W], jnp.float64), MaterialKinds.of([W])
     mat = jnp.zeros(4, jnp.int32)
     rho = jnp.asarray([999.98, 1000.0, 1050.0, 1150.0])  # 999.98: tension above the floor
     e = jnp.asarray([0.0, 10.0, 1e3, 1e4])
-    f = table.pressure_fn(mat)
+    f = table.pressure_fn(kinds, mat)
     p = f(rho, e)
     back = eos.density_from_pressure(f, p, e, jnp.full(4, 1000.0), jnp.full(4, 1480.0), iterations=8)
     np.testing.assert_allclose(np.asarray(back), np.asarray(rho), rtol=1e-10)

@@ -38,8 +38,9 @@ def test_paths_read_and_write_one_leaf():
     assert float(q.initial.block_velocity[1, 1]) == -70.0 and float(q.numerics.av_beta) == 0.5
     assert float(get_param(p, "materials.ti6al4v.jc_a")) == pytest.approx(1060e6)  # p itself unchanged
     # the Johnson-Cook view reads the same leaf: one constant, held once
-    assert float(q.materials.jc.A[q.materials.index("ti6al4v")]) == pytest.approx(9e8)
-    assert float(q.materials.jc.G[0]) == float(q.materials.shear_modulus[0])
+    jc = q.materials.jc(built.model.kinds)
+    assert float(jc.A[q.materials.index("ti6al4v")]) == pytest.approx(9e8)
+    assert float(jc.G[0]) == float(q.materials.shear_modulus[0])
 
 
 @pytest.mark.parametrize("path, msg", [

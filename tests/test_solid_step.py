@@ -101,8 +101,9 @@ upper = [1.4e-3, 1.4e-3]
                    TI6AL4V.rho0 * (1 + p_target / (TI6AL4V.rho0 * TI6AL4V.c0**2)))
     from awj_jax import eos
 
-    rho = np.asarray(eos.density_from_pressure(built.materials.pressure_fn(p.mat), jnp.full(p.n, p_target),
-                                               p.e, jnp.asarray(rho), built.materials.c0[p.mat]))
+    f = built.materials.pressure_fn(built.model.kinds, p.mat)
+    rho = np.asarray(eos.density_from_pressure(f, jnp.full(p.n, p_target), p.e, jnp.asarray(rho),
+                                               built.materials.c0[p.mat]))
     p = replace(p, rho=jnp.asarray(rho), mass=jnp.asarray(rho * 1e-8))
     nbrs = built.model.search.allocate(p.x)
     rates, q = compute_rates(built.model, built.params, p, nbrs.idx)

@@ -57,7 +57,7 @@ def check_used(built, path: str) -> None:
         name, field = path.split(".")[1], path.split(".")[2].split("[")[0]
         row = table.index(name)
         for flag, fields in _MATERIAL_SWITCH.items():
-            if field in fields and not getattr(table, flag)[row]:
+            if field in fields and not getattr(model.kinds, flag)[row]:
                 raise ConfigError(f"parameter {path!r} has no effect: material {name!r} has no "
                                   f"{_MODEL_NAME[flag]} in this scene")
         if field == "viscosity" and not model.viscosity:

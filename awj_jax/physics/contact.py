@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from awj_jax.physics.pair_inputs import ContactInputs
 from awj_jax.physics.pairs import map_rows
 from awj_jax.safe_math import safe_pow
 
@@ -65,14 +66,22 @@ def stiffness(model, params):
     return 0.1 * jnp.minimum(k, model.contact_grain_modulus)
 
 
-def groups(materials, parts):
-    """(N,) int32 contact group: body id for rigid nodes, TARGET, WALL or NO_CONTACT."""
-    solid = materials.is_solid(parts.mat)
+def groups(kinds, parts):
+    """(N,) int32 contact group: body id for rigid nodes, TARGET, WALL or NO_CONTACT (kinds: Model.kinds)."""
+    solid = kinds.is_solid(parts.mat)
     g = jnp.where(parts.wall, WALL, jnp.where(solid, TARGET, NO_CONTACT))
     return jnp.where(parts.rigid, parts.body, g).astype(jnp.int32)
 
 
-def forces(model, ctx, parts, idx, nodes, pairs_of):
+def inputs(model, params, parts) -> ContactInputs:
+    """What the contact pass reads, from the particles and the traced parameters."""
+    materials = params.materials
+    return ContactInputs(group=groups(model.kinds, parts), vol0=parts.mass / materials.rho0[parts.mat],
+                         rigid=parts.rigid, stiffness=stiffness(model, params),
+                         exponent=params.numerics.contact_exponent)
+
+
+def forces(model, inp: ContactInputs, parts, idx, nodes, pairs_of):
     """Contact forces (N, 2) [N/m] and each row's share of the contact energy (N,) [J/m].
 
     One pass over the rigid nodes' rows only (``nodes`` (G_n,) indices, ``idx`` the (N, K) neighbour
@@ -84,11 +93,11 @@ def forces(model, ctx, parts, idx, nodes, pairs_of):
 
     def block(idx_b, r):
         pairs = pairs_of(idx_b, nodes[r])
-        fx, fy, u = pair_terms(model, ctx, pairs)
+        fx, fy, u = pair_terms(model, inp, pairs)
         return fx, fy, u, pairs.j
 
     fx, fy, u, j = map_rows(model.row_block, block, idx[nodes])  # (G_n, K) each
-    partner_node = ctx["rigid"][j]
+    partner_node = inp.rigid[j]
     own = jnp.zeros((n, 2), fx.dtype).at[nodes].set(jnp.stack([jnp.sum(fx, 1), jnp.sum(fy, 1)], -1))
     react = jnp.where(partner_node, 0.0, -1.0)
     force = own.at[j.reshape(-1)].add(jnp.stack([(react * fx).reshape(-1), (react * fy).reshape(-1)], -1))
@@ -96,22 +105,22 @@ def forces(model, ctx, parts, idx, nodes, pairs_of):
     return force, jnp.zeros((n,), u.dtype).at[nodes].set(energy)
 
 
-def pair_terms(model, ctx, pairs):
+def pair_terms(model, inp: ContactInputs, pairs):
     """Contact forces and energies of the pairs of a block of rows: (fx, fy, u), each (B, K).
 
     fx, fy  force on the row particle from the partner [N/m]
     u       the pair's contact energy U_ij [J/m]
     """
-    gi, gj = pairs.own(ctx["group"])[:, None], pairs.gather(ctx["group"])
+    gi, gj = pairs.own(inp.group)[:, None], pairs.gather(inp.group)
     on = pairs.mask & (gi != NO_CONTACT) & (gj != NO_CONTACT) & (gi != gj) & ((gi >= 0) | (gj >= 0))
     kern = model.kernel_fn
     h = model.contact_h
     w_ref = kern.w(jnp.asarray(model.dx * model.dx, pairs.r2.dtype), h)
     fr = kern.w(pairs.r2, h) / w_ref
     grad = pairs.f if h == model.h else kern.grad_factor(pairs.r2, h)
-    n = ctx["contact_exponent"]
-    scale = ctx["contact_stiffness"] / (model.dx * model.dx)
-    vv = jnp.where(on, pairs.own(ctx["vol0"])[:, None] * pairs.gather(ctx["vol0"]), 0.0)
+    n = inp.exponent
+    scale = inp.stiffness / (model.dx * model.dx)
+    vv = jnp.where(on, pairs.own(inp.vol0)[:, None] * pairs.gather(inp.vol0), 0.0)
     frn1 = safe_pow(fr, n - 1.0)  # f^(n-1); zero (with zero gradients) beyond the contact kernel's support
     u = scale * vv * frn1 * fr
     c = -scale * vv * n * frn1 * grad / w_ref  # F_i = c x_ij, c >= 0

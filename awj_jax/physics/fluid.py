@@ -72,12 +72,14 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from awj_jax.neighbors import minimum_image
 from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import damage as damage_lib
-from awj_jax.physics import gradients
+from awj_jax.physics import gradients, pair_inputs
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import solid as solid_lib
 from awj_jax.physics import walls as walls_lib
+from awj_jax.physics.pair_inputs import PairInputs, PairSums
 from awj_jax.physics.pairs import Pairs, build_pairs, map_rows
 from awj_jax.pytree import replace
 from awj_jax.safe_math import safe_pow
@@ -105,7 +107,7 @@ def rates(model, params, parts, idx, accel=None):
     if model.summation_density:
         rho = map_rows(model.row_block, lambda ib, r: summation_density(model, parts, pairs_of(ib, r)), idx)
         parts = replace(parts, rho=jnp.where(parts.moving, rho, parts.rho))
-    p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
+    p, c = materials.pressure_and_sound_speed(model.kinds, parts.mat, parts.rho, parts.e)
     keep = None
     if model.failure:
         # failed (and, with the smooth relaxation, damaged) material: no tension, no deviatoric stress
@@ -117,7 +119,7 @@ def rates(model, params, parts, idx, accel=None):
     v_visc = parts.v
     fluid = nodes = None
     if model.rigid:
-        fluid = parts.moving & interacting & ~materials.is_solid(parts.mat)
+        fluid = parts.moving & interacting & ~model.kinds.is_solid(parts.mat)
         # the rigid nodes' indices (their count is static; particle sorting moves them around)
         # (a batch of layouts shares the largest count: a member with fewer nodes fills the rest with its
         # last particle, an inactive padding particle, whose rows carry nothing)
@@ -125,47 +127,36 @@ def rates(model, params, parts, idx, accel=None):
     if model.walls:
         sums = map_rows(model.row_block,
                         lambda ib, r: walls_lib.shepard(model, parts, pairs_of(ib, r), fluid, accel, gravity), idx)
-        parts, v_visc = walls_lib.apply(materials, parts, *sums)
+        parts, v_visc = walls_lib.apply(model.kinds, materials, parts, *sums)
     elif model.rigid:  # only the nodes are boundaries: a pass over their rows
         sums = map_rows(model.row_block, lambda ib, r: walls_lib.shepard(
             model, parts, pairs_of(ib, nodes[r]), fluid, accel, gravity), idx[nodes])
         sums = [jnp.zeros_like(parts.rho).at[nodes].set(a) for a in sums]
-        parts, v_visc = walls_lib.apply(materials, parts, *sums)
-    ctx = _context(model, params, parts, v_visc, keep)
-    if model.rigid:
-        ctx["rigid"] = parts.rigid
-        ctx["fluid"] = fluid
-        ctx["rows"] = (parts.moving | parts.rigid) & interacting
-    if model.contact:
-        ctx["group"] = contact_lib.groups(materials, parts)
-        ctx["vol0"] = parts.mass / materials.rho0[parts.mat]
-        ctx["contact_stiffness"] = contact_lib.stiffness(model, params)
-        ctx["contact_exponent"] = num.contact_exponent
-
+        parts, v_visc = walls_lib.apply(model.kinds, materials, parts, *sums)
+    inp = _inputs(model, params, parts, v_visc, keep, fluid)
     if model.av_balsara and model.artificial_viscosity:
-        ctx["balsara"] = _balsara(model, ctx, parts, idx, pairs_of)
+        inp = replace(inp, balsara=_balsara(model, inp, parts, idx, pairs_of))
 
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
-        out = _with_mirrors(model, parts.x, pairs, rows, pairs_of, lambda pr, refl: _pair_terms(model, ctx, pr, refl))
+        out = _with_mirrors(model, parts.x, pairs, rows, pairs_of, lambda pr, refl: _pair_terms(model, inp, pr, refl))
         shift = None
         if model.shifting:
             shift = shifting_lib.shift(model, num.shifting, parts, pairs, _row_mask(parts.moving, pairs))
-        return tuple(out), shift
+        return out, shift
 
     sums, shift = map_rows(model.row_block, block, idx)
     if model.contact:
-        cf, cu = contact_lib.forces(model, ctx, parts, idx, nodes, pairs_of)
-    dvx, dvy, drho, de = sums[:4]
-    vr_over_r = ctx["inv_r"] * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
+        cf, cu = contact_lib.forces(model, contact_lib.inputs(model, params, parts), parts, idx, nodes, pairs_of)
+    dvx, dvy, drho, de = sums.dvx, sums.dvy, sums.drho, sums.de
+    vr_over_r = inp.inv_r * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
     dS = None
     if model.solids:
-        L = _gradient(sums[4:12] if model.gradient_correction else sums[4:8])
-        dS = solid_lib.stress_rate(materials, parts, L, vr_over_r)
+        dS = solid_lib.stress_rate(model.kinds, materials, parts, _gradient(sums), vr_over_r)
     if model.axisymmetric:
-        sig_hoop = -parts.p + (ctx["S"][:, 3] if model.solids else 0.0)
+        sig_hoop = -parts.p + (inp.S[:, 3] if model.solids else 0.0)
         drho = drho - parts.rho * vr_over_r
-        dvx = dvx - sig_hoop / parts.rho * ctx["inv_r"]
+        dvx = dvx - sig_hoop / parts.rho * inp.inv_r
         de = de + sig_hoop / parts.rho * vr_over_r
     if model.has_gravity:
         dvx = dvx + gravity[0]
@@ -194,18 +185,18 @@ def rates(model, params, parts, idx, accel=None):
 
 
 def _with_mirrors(model, x, pairs, rows, pairs_of, terms):
-    """Row sums ``terms(pairs, refl)`` (a list of (B,) arrays) plus those of the mirror images.
+    """Row sums ``terms(pairs, refl)`` (a pytree of (B,) arrays) plus those of the mirror images.
 
     A ghost is at least as far from row i as i is from the plane: blocks of rows (sorted by cell) with
     no row within the kernel support of the plane skip the mirrored pass.
     """
     out = terms(pairs, (1, 1))
-    zeros = [jnp.zeros_like(a) for a in out]
+    zeros = pair_inputs.zeros_like(out)
     for refl in model.reflections:
         def mirrored(_, refl=refl):
             acc = zeros
             for pr in (pairs, pairs_of(rows[:, None], rows)):  # mirrored neighbours, and the own image
-                acc = [a + b for a, b in zip(acc, terms(_mirror(model, x, pr, refl), refl))]
+                acc = pair_inputs.add(acc, terms(_mirror(model, x, pr, refl), refl))
             return acc
 
         xr = x[rows]
@@ -213,11 +204,11 @@ def _with_mirrors(model, x, pairs, rows, pairs_of, terms):
         for axis in (0, 1):
             if refl[axis] < 0:
                 near = near & jnp.any(xr[:, axis] < model.cutoff)
-        out = [a + b for a, b in zip(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))]
+        out = pair_inputs.add(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))
     return out
 
 
-def _balsara(model, ctx, parts, idx, pairs_of):
+def _balsara(model, inp, parts, idx, pairs_of):
     """Balsara (1995) factor f_i = |div v| / (|div v| + |curl v| + 1e-4 c_i / h), (N,) in [0, 1).
 
     div v and curl v = dv_y/dx - dv_x/dy come from a pass of their own (same areas and material rule
@@ -228,43 +219,43 @@ def _balsara(model, ctx, parts, idx, pairs_of):
     """
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
-        return tuple(_with_mirrors(model, parts.x, pairs, rows, pairs_of,
-                                   lambda pr, refl: _velocity_derivative_terms(model, ctx, pr, refl)))
+        return _with_mirrors(model, parts.x, pairs, rows, pairs_of,
+                             lambda pr, refl: _velocity_derivative_terms(model, inp, pr, refl))
 
     div, curl = map_rows(model.row_block, block, idx)
     if model.axisymmetric:
-        div = div + ctx["inv_r"] * parts.v[:, 0]  # the hoop direction adds no vorticity
+        div = div + inp.inv_r * parts.v[:, 0]  # the hoop direction adds no vorticity
     a, b = jnp.abs(div), jnp.abs(curl)
     f = a / (a + b + 1e-4 * parts.c / model.h)
     return jnp.where(parts.moving, f, 1.0)  # boundaries take their partner's factor (see _pair_terms)
 
 
-def _pair_mask(model, ctx, pairs):
+def _pair_mask(model, inp, pairs):
     """(B, K) bool: the pairs of one block that enter the SPH pair terms."""
     if model.rigid:
         # A rigid node meets the fluid through these pair terms (as a moving boundary) and every other
         # body through the contact force only; two nodes never pair here.
         g, own = pairs.gather, pairs.own
-        ri, rj = own(ctx["rigid"])[:, None], g(ctx["rigid"])
-        sph = (~ri & ~rj) | (ri & g(ctx["fluid"])) | (rj & own(ctx["fluid"])[:, None])
-        return _row_mask(ctx["rows"], pairs) & sph
-    return _row_mask(ctx["moving"], pairs)
+        ri, rj = own(inp.rigid)[:, None], g(inp.rigid)
+        sph = (~ri & ~rj) | (ri & g(inp.fluid)) | (rj & own(inp.fluid)[:, None])
+        return _row_mask(inp.rows, pairs) & sph
+    return _row_mask(inp.moving, pairs)
 
 
-def _velocity_derivative_terms(model, ctx, pairs, refl):
-    """Row sums [div v, curl v] (in-plane parts), each (B,), with the velocity-gradient weights."""
+def _velocity_derivative_terms(model, inp, pairs, refl):
+    """Row sums (div v, curl v) (in-plane parts), each (B,), with the velocity-gradient weights."""
     sx, sy = refl
     g, own = pairs.gather, pairs.own
-    mask = _pair_mask(model, ctx, pairs)
-    vol = jnp.where(mask, g(ctx["mass"]) / g(ctx["eta"]), 0.0)
+    mask = _pair_mask(model, inp, pairs)
+    vol = jnp.where(mask, g(inp.mass) / g(inp.eta), 0.0)
     if model.interfaces:
-        vol = jnp.where(own(ctx["mat"])[:, None] == g(ctx["mat"]), vol, 0.0)
-    du = own(ctx["ux"])[:, None] - sx * g(ctx["ux"])
-    dw = own(ctx["uy"])[:, None] - sy * g(ctx["uy"])
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    du = own(inp.ux)[:, None] - sx * g(inp.ux)
+    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
     gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
     div = jnp.sum(-vol * (du * gx + dw * gy), axis=1)
     curl = jnp.sum(-vol * (dw * gx - du * gy), axis=1)
-    return [div, curl]
+    return div, curl
 
 
 def _row_mask(moving, pairs):
@@ -272,44 +263,46 @@ def _row_mask(moving, pairs):
     return pairs.mask & pairs.own(moving)[:, None]
 
 
-def _context(model, params, parts, v_visc, keep=None):
-    """Per-particle arrays (dict of (N,) / (N, 3) arrays) and traced constants (()) the pair pass reads.
+def _inputs(model, params, parts, v_visc, keep=None, fluid=None) -> PairInputs:
+    """The :class:`~awj_jax.physics.pair_inputs.PairInputs` of one evaluation.
 
-    keep (N,): 1 - damage weight, the fraction of the deviatoric stress a particle carries (None: all).
+    keep (N,): 1 - damage weight, the fraction of the deviatoric stress a particle carries (None: all);
+    fluid (N,): the fluid particles that meet rigid nodes (with ``model.rigid``).
     """
     materials, num = params.materials, params.numerics
-    ctx = {"mass": parts.mass, "rho": parts.rho, "c": parts.c, "vx": v_visc[:, 0], "vy": v_visc[:, 1],
-           "ux": parts.v[:, 0], "uy": parts.v[:, 1], "mat": parts.mat, "moving": parts.moving}
     eta = parts.rho
+    inv_r = None
     if model.axisymmetric:
-        ctx["inv_r"] = 1.0 / jnp.maximum(parts.x[:, 0], 0.25 * model.dx)  # particles sit at r >= dx/2
+        inv_r = 1.0 / jnp.maximum(parts.x[:, 0], 0.25 * model.dx)  # particles sit at r >= dx/2
         eta = parts.x[:, 0] * parts.rho
-    ctx["eta"] = eta
-    ctx["Ap"] = parts.p / (eta * parts.rho)
+    solids = {}
     if model.solids:
         S = parts.solid.S if keep is None else parts.solid.S * keep[:, None]
-        ctx["S"] = S
-        ctx["As"] = S[:, :3] / (eta * parts.rho)[:, None]
-        solid = materials.is_solid(parts.mat)
+        As = S[:, :3] / (eta * parts.rho)[:, None]
+        solids = {"S": S, "As": As}
+        solid = model.kinds.is_solid(parts.mat)
         if model.interfaces or model.artificial_stress:
             tension = solid_lib.tensile_part(parts.p, S, parts.rho, solid)  # computed once for both uses
         if model.interfaces:
             # Contact stress between different materials: sigma minus its tensile principal part (a contact
             # carries no tension).
-            ctx["As_c"] = ctx["As"] - tension * (parts.rho / eta)[:, None]
-            ctx["solid"] = solid
+            solids.update(As_c=As - tension * (parts.rho / eta)[:, None], solid=solid)
         if model.artificial_stress:
             # Monaghan's artificial stress R = -eps (tensile part) / rho^2 (none on failed particles)
             R = jnp.where(parts.solid.failed[:, None], 0.0, -num.artificial_stress * tension)
-            ctx["as_exponent"] = num.artificial_stress_exponent
-            ctx["R"] = R * (parts.rho / eta)[:, None] if model.axisymmetric else R
-    if model.viscosity:
-        ctx["mu"] = materials.viscosity[parts.mat]
-    if model.artificial_viscosity:
-        ctx["av_alpha"], ctx["av_beta"] = num.av_alpha, num.av_beta
-    if model.density_diffusion:
-        ctx["delta"] = num.density_diffusion
-    return ctx
+            solids.update(as_exponent=num.artificial_stress_exponent,
+                          R=R * (parts.rho / eta)[:, None] if model.axisymmetric else R)
+    rigid = {}
+    if model.rigid:
+        rigid = {"rigid": parts.rigid, "fluid": fluid, "rows": (parts.moving | parts.rigid) & parts.interacting}
+    return PairInputs(
+        mass=parts.mass, rho=parts.rho, c=parts.c, vx=v_visc[:, 0], vy=v_visc[:, 1], ux=parts.v[:, 0],
+        uy=parts.v[:, 1], mat=parts.mat, moving=parts.moving, eta=eta, Ap=parts.p / (eta * parts.rho),
+        inv_r=inv_r, **solids, **rigid,
+        mu=materials.viscosity[parts.mat] if model.viscosity else None,
+        av_alpha=num.av_alpha if model.artificial_viscosity else None,
+        av_beta=num.av_beta if model.artificial_viscosity else None,
+        delta=num.density_diffusion if model.density_diffusion else None)
 
 
 def _mirror(model, x, pairs: Pairs, refl) -> Pairs:
@@ -318,62 +311,58 @@ def _mirror(model, x, pairs: Pairs, refl) -> Pairs:
     (lx, ly), (px, py) = model.domain.box, model.domain.periodic
     xi, yi = x[:, 0][pairs.i][:, None], x[:, 1][pairs.i][:, None]
     xj, yj = x[:, 0][pairs.j], x[:, 1][pairs.j]  # (B, K) each: component arrays vectorise well on CPU
-    dx = xi + xj if sx < 0 else _wrapped(xi - xj, lx, px)
-    dy = yi + yj if sy < 0 else _wrapped(yi - yj, ly, py)
+    dx = xi + xj if sx < 0 else minimum_image(xi - xj, lx, px)
+    dy = yi + yj if sy < 0 else minimum_image(yi - yj, ly, py)
     r2 = dx * dx + dy * dy
     return Pairs(i=pairs.i, j=pairs.j, mask=pairs.mask, dx=dx, dy=dy, r2=r2,
                  f=model.kernel_fn.grad_factor(r2, model.h))
 
 
-def _wrapped(d, length, periodic):
-    return d - length * jnp.round(d / length) if periodic else d
-
-
-def _gradient(comps):
-    """Velocity gradient (N, 2, 2) from the pair sums (lxx, lxy, lyx, lyy[, mxx, mxy, myx, myy])."""
-    lxx, lxy, lyx, lyy = comps[:4]
+def _gradient(sums: PairSums):
+    """Velocity gradient (N, 2, 2) from the pair sums' ``grad`` (corrected by ``moment`` when present)."""
+    lxx, lxy, lyx, lyy = sums.grad
     grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
-    return grad if len(comps) == 4 else gradients.apply_correction(grad, *comps[4:])
+    return grad if sums.moment is None else gradients.apply_correction(grad, *sums.moment)
 
 
-def _pair_terms(model, ctx, pairs, refl):
-    """Row sums of one block: [dvx, dvy, drho, de, (velocity-gradient sums)], each (B,).
+def _pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
+    """Row sums of one block (:class:`~awj_jax.physics.pair_inputs.PairSums`), each (B,).
 
     refl = (sx, sy): +-1 per axis; partners are mirror images where negative.
     """
     sx, sy = refl
     g, own = pairs.gather, pairs.own
-    mask = _pair_mask(model, ctx, pairs)
+    mask = _pair_mask(model, inp, pairs)
     if model.rigid:
-        rj = g(ctx["rigid"])
+        rj = g(inp.rigid)
     h = model.h
     eta2 = 0.01 * h * h
-    mj = jnp.where(mask, g(ctx["mass"]), 0.0)  # masked once: every pair term carries m_j
-    rhoi, rhoj = own(ctx["rho"])[:, None], g(ctx["rho"])
-    etai, etaj = (own(ctx["eta"])[:, None], g(ctx["eta"])) if model.axisymmetric else (rhoi, rhoj)
-    du = own(ctx["ux"])[:, None] - sx * g(ctx["ux"])
-    dw = own(ctx["uy"])[:, None] - sy * g(ctx["uy"])
+    mj = jnp.where(mask, g(inp.mass), 0.0)  # masked once: every pair term carries m_j
+    rhoi, rhoj = own(inp.rho)[:, None], g(inp.rho)
+    etai, etaj = (own(inp.eta)[:, None], g(inp.eta)) if model.axisymmetric else (rhoi, rhoj)
+    du = own(inp.ux)[:, None] - sx * g(inp.ux)
+    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
     vx = du * pairs.dx + dw * pairs.dy  # v_ij . x_ij
     fv = pairs.f * vx  # v_ij . grad_i W_ij
     gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
 
     # Weights of the i and j parts of the stress coefficient, A_i ci + A_j cj (module docstring).
-    same = own(ctx["mat"])[:, None] == g(ctx["mat"]) if model.interfaces else None
+    same = own(inp.mat)[:, None] == g(inp.mat) if model.interfaces else None
     if model.interfaces:
         q = jnp.where(same, 1.0, etai / etaj)
         ci, cj = q, 1.0 / q
     else:
         ci, cj = 1.0, 1.0
-    coef = own(ctx["Ap"])[:, None] * ci + g(ctx["Ap"]) * cj
+    coef = own(inp.Ap)[:, None] * ci + g(inp.Ap) * cj
     diffusion = model.density_diffusion
     if model.artificial_viscosity or diffusion:
-        cbar = 0.5 * (own(ctx["c"])[:, None] + g(ctx["c"]))  # mean sound speed of the pair
+        cbar = 0.5 * (own(inp.c)[:, None] + g(inp.c))  # mean sound speed of the pair
     if model.artificial_viscosity:
         phi = h * vx / (pairs.r2 + eta2)
-        pi = (-ctx["av_alpha"] * cbar * phi + ctx["av_beta"] * phi**2) / (0.5 * (etai + etaj))
-        if "balsara" in ctx:  # a boundary partner (wall, rigid node) takes the row's factor
-            fi = own(ctx["balsara"])[:, None]
-            pi = pi * 0.5 * (fi + jnp.where(g(ctx["moving"]), g(ctx["balsara"]), fi))
+        pi = (-inp.av_alpha * cbar * phi + inp.av_beta * phi**2) / (0.5 * (etai + etaj))
+        if model.av_balsara:  # a boundary partner (wall, rigid node) takes the row's factor
+            fi = own(inp.balsara)[:, None]
+            pi = pi * 0.5 * (fi + jnp.where(g(inp.moving), g(inp.balsara), fi))
         coef = coef + jnp.where(vx < 0.0, pi, 0.0)
 
     if model.summation_density:
@@ -382,11 +371,11 @@ def _pair_terms(model, ctx, pairs, refl):
         if model.axisymmetric:
             weight = rhoi / etaj
             if model.interfaces and model.solids:
-                weight = jnp.where(same | ~own(ctx["solid"])[:, None], weight, 0.0)
+                weight = jnp.where(same | ~own(inp.solid)[:, None], weight, 0.0)
         elif model.interfaces:
             weight = jnp.where(same, 1.0, rhoi / rhoj)
             if model.solids:  # a solid's density (like its strain rate) comes from its own material
-                weight = jnp.where(same | ~own(ctx["solid"])[:, None], weight, 0.0)
+                weight = jnp.where(same | ~own(inp.solid)[:, None], weight, 0.0)
         else:
             weight = None
         drho = jnp.sum(mj * fv if weight is None else mj * weight * fv, axis=1)
@@ -397,7 +386,7 @@ def _pair_terms(model, ctx, pairs, refl):
                 psi = jnp.where(same, psi, 0.0)  # never diffuse density across a material interface
             if model.rigid:
                 psi = jnp.where(rj, 0.0, psi)  # nor into a grain's nodes
-            drho = drho + ctx["delta"] * h * jnp.sum(cbar * mj / etaj * psi, axis=1)
+            drho = drho + inp.delta * h * jnp.sum(cbar * mj / etaj * psi, axis=1)
 
     a = mj * coef * pairs.f
     dvx = -jnp.sum(a * pairs.dx, axis=1)
@@ -409,17 +398,17 @@ def _pair_terms(model, ctx, pairs, refl):
 
     if model.solids:
         sxy = sx * sy  # the mirrored shear stress changes sign
-        ai, aj = own(ctx["As"])[:, None, :], g(ctx["As"])
+        ai, aj = own(inp.As)[:, None, :], g(inp.As)
         if model.interfaces:
-            ai = jnp.where(same[..., None], ai, own(ctx["As_c"])[:, None, :])
-            aj = jnp.where(same[..., None], aj, g(ctx["As_c"]))
+            ai = jnp.where(same[..., None], ai, own(inp.As_c)[:, None, :])
+            aj = jnp.where(same[..., None], aj, g(inp.As_c))
         txx = ai[..., 0] * ci + aj[..., 0] * cj
         tyy = ai[..., 1] * ci + aj[..., 1] * cj
         txy = ai[..., 2] * ci + sxy * aj[..., 2] * cj
-        if "R" in ctx:
-            ri, rj = own(ctx["R"]), g(ctx["R"])
+        if model.artificial_stress:
+            ri, rj = own(inp.R), g(inp.R)
             fn = (model.kernel_fn.w(pairs.r2, h) / model.kernel_fn.w(jnp.asarray(model.dx**2, pairs.r2.dtype), h))
-            fn = safe_pow(fn, ctx["as_exponent"])  # zero, with zero gradients, beyond the support
+            fn = safe_pow(fn, inp.as_exponent)  # zero, with zero gradients, beyond the support
             txx = txx + (ri[:, 0][:, None] + rj[..., 0]) * fn
             tyy = tyy + (ri[:, 1][:, None] + rj[..., 1]) * fn
             txy = txy + (ri[:, 2][:, None] + sxy * rj[..., 2]) * fn
@@ -432,16 +421,16 @@ def _pair_terms(model, ctx, pairs, refl):
     if model.viscosity:
         # eta^2 regularises r -> 0 only; 0.01 h^2 (Monaghan's AV value) would damp the
         # nearest-neighbour weight by ~2 % at h = 1.5 dx and bias the viscosity low.
-        mu = ctx["mu"]
+        mu = inp.mu
         visc = mj * (own(mu)[:, None] + g(mu)) * pairs.f * pairs.r2 / (rhoi * rhoj * (pairs.r2 + VISCOUS_ETA2 * h * h))
         if model.walls:  # wall partners enter with their no-slip velocity
-            du = own(ctx["ux"])[:, None] - sx * g(ctx["vx"])
-            dw = own(ctx["uy"])[:, None] - sy * g(ctx["vy"])
+            du = own(inp.ux)[:, None] - sx * g(inp.vx)
+            dw = own(inp.uy)[:, None] - sy * g(inp.vy)
         dvx = dvx + jnp.sum(visc * du, axis=1)
         dvy = dvy + jnp.sum(visc * dw, axis=1)
         de = de - jnp.sum(half * visc * (du * du + dw * dw), axis=1)
 
-    out = [dvx, dvy, drho, de]
+    grad = moment = None
     if model.solids:
         # L_i = sum_j V_j (v_j - v_i) (x) grad_i W_ij with the area V_j = m_j / eta_j
         vol = mj / etaj
@@ -449,12 +438,12 @@ def _pair_terms(model, ctx, pairs, refl):
             # a body's strain rate comes from its own material: a fluid (or another body) moving along or
             # away from its surface does not strain it
             vol = jnp.where(same, vol, 0.0)
-        out += [jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
-                jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1)]
+        grad = (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
+                jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1))
         if model.gradient_correction:
-            out += [jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
-                    jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1)]
-    return out
+            moment = (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
+                      jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
+    return PairSums(dvx=dvx, dvy=dvy, drho=drho, de=de, grad=grad, moment=moment)
 
 
 def summation_density(model, parts, pairs):

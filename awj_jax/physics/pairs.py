@@ -19,6 +19,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from awj_jax.neighbors import minimum_image
 from awj_jax.pytree import pytree_dataclass
 
 
@@ -55,10 +56,6 @@ class Pairs:
         return a[self.i][:, None] - a[self.j]
 
 
-def _axis_displacement(d, length, periodic):
-    return d - length * jnp.round(d / length) if periodic else d
-
-
 def build_pairs(model, x, active, idx, rows) -> Pairs:
     """Pairs of rows ``rows`` (B,) with neighbour index ``idx`` (B, K); x (N,2), active (N,)."""
     n = x.shape[0]
@@ -66,8 +63,8 @@ def build_pairs(model, x, active, idx, rows) -> Pairs:
     j = jnp.where(valid, idx, 0)
     (lx, ly), (px, py) = model.domain.box, model.domain.periodic
     xi = x[rows]
-    dx = _axis_displacement(xi[:, 0][:, None] - x[:, 0][j], lx, px)
-    dy = _axis_displacement(xi[:, 1][:, None] - x[:, 1][j], ly, py)
+    dx = minimum_image(xi[:, 0][:, None] - x[:, 0][j], lx, px)
+    dy = minimum_image(xi[:, 1][:, None] - x[:, 1][j], ly, py)
     r2 = dx * dx + dy * dy
     mask = valid & active[rows][:, None] & active[j]
     f = model.kernel_fn.grad_factor(r2, model.h)

@@ -75,11 +75,11 @@ def tensile_part(p, S, rho, solid):
     return jnp.where(solid[:, None], jnp.stack([rxx, ryy, rxy], axis=-1), 0.0)
 
 
-def stress_rate(materials, parts, L, eps_dot_zz):
-    """Jaumann rate dS/dt (N, 4) [Pa/s] on moving solid particles, zero elsewhere."""
+def stress_rate(kinds, materials, parts, L, eps_dot_zz):
+    """Jaumann rate dS/dt (N, 4) [Pa/s] on moving solid particles, zero elsewhere (kinds: Model.kinds)."""
     G = materials.shear_modulus[parts.mat]
     rate = strength.jaumann_rate(parts.solid.S, L, G, eps_dot_zz)
-    ok = parts.moving & materials.is_solid(parts.mat) & ~parts.solid.failed
+    ok = parts.moving & kinds.is_solid(parts.mat) & ~parts.solid.failed
     return jnp.where(ok[:, None], rate, 0.0)
 
 
@@ -87,14 +87,14 @@ def _gather(tree, mat):
     return jax.tree_util.tree_map(lambda a: a[mat] if jnp.ndim(a) else a, tree)
 
 
-def cap_to_yield(materials, parts):
+def cap_to_yield(kinds, materials, parts):
     """Scale S back onto the start-of-step yield surface where it lies outside (predictor only).
 
     Used for the predicted state at which the rates are evaluated; the exact
     return happens at the end of the step (:func:`end_of_step`).
     """
     sol = parts.solid
-    jc = _gather(materials.jc, parts.mat)
+    jc = _gather(materials.jc(kinds), parts.mat)
     sy = strength.flow_stress(sol.eps_p, sol.eps_dot_p, sol.T, jc)
     seq = strength.von_mises(sol.S)
     scale = jnp.where(seq > sy, sy / jnp.where(seq > sy, seq, 1.0), 1.0)
@@ -109,15 +109,15 @@ def end_of_step(model, materials, parts, dt):
     """
     sol = parts.solid
     mat = parts.mat
-    live = parts.moving & materials.is_solid(mat) & ~sol.failed
+    live = parts.moving & model.kinds.is_solid(mat) & ~sol.failed
     S, eps_p, eps_dot_p, T, damage = sol.S, sol.eps_p, sol.eps_dot_p, sol.T, sol.damage
     if model.plasticity:
-        jc = _gather(materials.jc, mat)
+        jc = _gather(materials.jc(model.kinds), mat)
         S_new, eps_new, rate_new, T_new = _radial_return(model, S, eps_p, T, dt, jc, parts.rho, live)
         d_eps = eps_new - eps_p
         S, eps_p, eps_dot_p, T = S_new, eps_new, rate_new, T_new
         if model.failure:
-            dmg = _gather(materials.damage, mat)
+            dmg = _gather(materials.damage(model.kinds), mat)
             triax = damage_lib.triaxiality(parts.p, S)
             eps_f = damage_lib.failure_strain(triax, eps_dot_p, T, dmg)
             damage = damage_lib.accumulate(damage, d_eps, eps_f)

@@ -57,8 +57,8 @@ def shepard(model, parts, pairs, fluid=None, accel=None, gravity=None):
             -jnp.sum(pairs.gather(parts.v[:, 1]) * w, axis=1) * inv)
 
 
-def apply(materials, parts, p_w, e_w, vx, vy):
-    """Boundary particles with their extrapolated pressure and EOS-consistent density.
+def apply(kinds, materials, parts, p_w, e_w, vx, vy):
+    """Boundary particles with their extrapolated pressure and EOS-consistent density (kinds: Model.kinds).
 
     Returns (Particles, v_noslip (N, 2)) with v_noslip = 2 v_w - v_avg on boundary rows
     (v_w = 0 on fixed walls); other rows are unchanged.
@@ -67,7 +67,7 @@ def apply(materials, parts, p_w, e_w, vx, vy):
     rho0 = materials.rho0[mat]
     c0 = materials.c0[mat]
     guess = rho0 * (1.0 + p_w / (rho0 * c0**2))
-    rho_w = eos_lib.density_from_pressure(materials.pressure_fn(mat), p_w, e_w, guess, c0)
+    rho_w = eos_lib.density_from_pressure(materials.pressure_fn(kinds, mat), p_w, e_w, guess, c0)
     bnd = parts.boundary
     v_noslip = jnp.where(bnd[:, None], 2.0 * parts.v + jnp.stack([vx, vy], axis=-1), parts.v)
     parts = dataclasses.replace(parts, p=jnp.where(bnd, p_w, parts.p), rho=jnp.where(bnd, rho_w, parts.rho))

@@ -176,10 +176,10 @@ def drive(model, params, parts, idx, L, F_seq, X, centre, dt, interior):
         half = replace(half, x=x, v=v)
         predicted = _kick(half, rates, 0.5 * dt)
         if model.plasticity:
-            predicted = solid_lib.cap_to_yield(materials, predicted)
+            predicted = solid_lib.cap_to_yield(model.kinds, materials, predicted)
         rates, _ = fluid.rates(model, params, predicted, idx)
         parts = _kick(half, rates, 0.5 * dt)
-        p, c = materials.pressure_and_sound_speed(parts.mat, parts.rho, parts.e)
+        p, c = materials.pressure_and_sound_speed(model.kinds, parts.mat, parts.rho, parts.e)
         parts = solid_lib.end_of_step(model, materials, replace(parts, p=p, c=c), dt)
         return (parts, rates), _interior_stats(parts, interior)
 
