@@ -5,7 +5,8 @@ import dataclasses
 import pytest
 
 from awj_jax.kernels import SUPPORT, get_kernel
-from awj_jax.model import Inlet, Model
+from awj_jax.materials import TI6AL4V, WATER
+from awj_jax.model import Inlet, MaterialKinds, Model
 from awj_jax.neighbors import Domain
 
 DOMAIN = Domain(box=(1.0e-3, 2.0e-3), periodic=(True, False))
@@ -37,3 +38,13 @@ def test_cutoff_contact_length_and_search():
     assert m.kernel_fn is get_kernel("wendland")
     s = m.search
     assert (s.cutoff, s.skin, s.parking, s.domain) == (m.cutoff, 2e-6, 8, DOMAIN)
+
+
+def test_scene_switches_of_the_materials_are_read_from_the_kinds_not_held_beside_them():
+    water = Model(domain=DOMAIN, kinds=MaterialKinds.of((WATER,)))
+    assert not (water.solids or water.plasticity or water.failure or water.interfaces)
+    cut = dataclasses.replace(water, kinds=MaterialKinds.of((WATER, TI6AL4V)))
+    assert cut.solids and cut.plasticity and cut.failure and cut.interfaces
+    assert hash(cut) != hash(water)
+    with pytest.raises(TypeError):
+        Model(domain=DOMAIN, solids=True)  # no second place to set it

@@ -128,7 +128,7 @@ def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path
     model, mats = prep.built.model, prep.built.params.materials
     assert model.plastic_rows == 128  # 576 plastic particles: an eighth, rounded up to 64
     p = prep.built.particles
-    jc = solid_lib._gather(mats.jc, p.mat)
+    jc = solid_lib._gather(mats.jc(model.kinds), p.mat)
     sy = strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc)
     rng = np.random.default_rng(1)
     direction = rng.standard_normal((p.n, 4))

@@ -52,6 +52,16 @@ TEST_FILE_OF = {
     "awj_jax.fitting.uncertainty": "test_fitting.py",
     "awj_jax.observables": "test_differentiable.py",
     "awj_jax.physics.solid": "test_solid_step.py",
+    "awj_jax.physics.pair_inputs": "test_fluid.py",
+    "awj_jax.material_record": "test_kerf_history.py",
+    "awj_jax.snapshot": "test_rollout.py",
+    "awj_jax.nonfinite": "test_rollout.py",
+    "awj_jax.validation.jc_patch_driver": "test_validation_jc_patch.py",
+    "awj_jax.validation.jc_reference": "test_validation_jc_patch.py",
+    **{f"awj_jax.plots.{m}": "test_plots.py" for m in ("classify", "kerf", "layouts", "particles", "read", "style",
+                                                      "write")},
+    **{f"awj_jax.total_lagrangian.{m}": "test_total_lagrangian.py" for m in (
+        "accelerations", "body", "constitutive", "integration", "reference_configuration")},
     "awj_jax.validation.elastic_wave": "test_validation_solids_1d.py",
     "awj_jax.validation.grain_impact": "test_validation_grains.py",
     "awj_jax.validation.grain_motion": "test_validation_grains.py",
@@ -70,6 +80,15 @@ DRIVEN_THROUGH = {
     "awj_jax.fitting.report": "awj_jax.fitting.run",
     "awj_jax.fitting.uncertainty": "awj_jax.fitting.run",
     "awj_jax.physics.walls": "awj_jax.simulate",
+    "awj_jax.physics.pair_inputs": "awj_jax.physics.fluid",
+    "awj_jax.snapshot": "awj_jax.rollout",
+    "awj_jax.nonfinite": "awj_jax.rollout",
+    "awj_jax.validation.jc_patch": "awj_jax.validation",
+    # the modules of a package whose tests use it as one (``from awj_jax import plots``; ``tl.run``)
+    **{f"awj_jax.plots.{m}": "awj_jax.plots" for m in ("classify", "kerf", "layouts", "particles", "read", "style",
+                                                      "write")},
+    **{f"awj_jax.total_lagrangian.{m}": "awj_jax.total_lagrangian" for m in (
+        "accelerations", "body", "constitutive", "integration", "reference_configuration")},
 }
 
 FOUNDATION, CONFIG, PHYSICS, SCENE, STEP, ROLLOUT, OUTPUTS, ANALYSIS, COMMAND_LINE = range(9)
@@ -93,6 +112,7 @@ LAYERS = {
     "awj_jax.materials": CONFIG,
     "awj_jax.config": CONFIG,
     "awj_jax.guards": CONFIG,  # the pre-run checks of a scene: JAX-free, so they stay with the config
+    "awj_jax.material_record": CONFIG,  # the name and kind of each material in a run file: JAX-free
     # 2 model and physics: the traced and static description of a scene, the state, the SPH terms, grains
     "awj_jax.material_table": PHYSICS,
     "awj_jax.params": PHYSICS,
@@ -101,17 +121,21 @@ LAYERS = {
     "awj_jax.state": PHYSICS,
     "awj_jax.physics": PHYSICS,
     "awj_jax.abrasives": PHYSICS,
-    "awj_jax.total_lagrangian": PHYSICS,  # physics/total_lagrangian.py as a package (being moved)
     # 3 scene: a config turned into particles, model and parameters
     "awj_jax.scene": SCENE,
     # 4 step: one leap-frog step and the jet inlet it feeds
     "awj_jax.integrate": STEP,
     "awj_jax.inflow": STEP,
+    "awj_jax.time_loop": STEP,  # the scan of steps that integrate, rollout and batch share
+    # the total-Lagrangian solver: its own reference state, forces and leap-frog, and its body built from a scene
+    "awj_jax.total_lagrangian": STEP,
     # 5 rollout: many steps, batches, gradients, and the checkpoint a rollout resumes from
     "awj_jax.rollout": ROLLOUT,
     "awj_jax.batch": ROLLOUT,
     "awj_jax.differentiable": ROLLOUT,
     "awj_jax.checkpoint": ROLLOUT,
+    "awj_jax.snapshot": ROLLOUT,  # the fields a rollout writes of a state
+    "awj_jax.nonfinite": ROLLOUT,  # the report a rollout gives of a state that went non-finite
     # 6 outputs: run files, what is measured on them, figures, Monte Carlo and erosion summaries
     "awj_jax.io": OUTPUTS,
     "awj_jax.simulate": OUTPUTS,  # a scene run to its run file (rollout + io.RunWriter)
@@ -129,11 +153,7 @@ LAYERS = {
 }
 
 # (importer, imported) pairs against the order, known and being fixed; each one says why.
-KNOWN_VIOLATIONS = {
-    # TotalLagrangianModel.from_scene builds the scene it models (config / materials are lower, scene is not);
-    # the constructor is moving out of the physics (issue 20).
-    ("awj_jax.physics.total_lagrangian", "awj_jax.scene"),
-}
+KNOWN_VIOLATIONS: set[tuple[str, str]] = set()  # (module, imported module) pairs allowed for now: none
 
 
 def modules() -> dict[str, Path]:

@@ -44,6 +44,7 @@ from awj_jax.total_lagrangian.accelerations import (
     stress_acceleration,
     viscous_acceleration,
 )
+from awj_jax.total_lagrangian.body import Body, from_scene, with_params
 from awj_jax.total_lagrangian.constitutive import (
     cauchy_stress,
     deformation_gradient,
@@ -65,7 +66,6 @@ from awj_jax.total_lagrangian.reference_configuration import (
     reference_neighbours,
     reverse_slots,
 )
-from awj_jax.total_lagrangian.body import Body, from_scene, with_params
 
 __all__ = [
     "DEFAULT_HOURGLASS", "DEFAULT_ORDER", "DEFAULT_VISCOSITY", "Body", "Params", "Reference", "State",
