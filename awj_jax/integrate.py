@@ -49,7 +49,7 @@ def _rates_and_bodies(model, params, parts, idx, bodies):
     through the water into an added-mass blow-up, measured on paper-random; off by default);
     the nodes' dv is set to their new rigid-body acceleration (for the time-step criteria).
     """
-    if bodies is None:
+    if not model.rigid:
         r, parts = compute_rates(model, params, parts, idx)
         return r, parts, None
     accel = rigid_lib.node_acceleration(parts, bodies) if model.node_acceleration else None
@@ -105,7 +105,7 @@ def kick(parts, rates, half_dt):
 
 def init_state(model, params, parts, nbrs, bodies=None) -> SimState:
     """State at t = 0 with rates and the first dt evaluated (``bodies``: RigidBodies of the grains)."""
-    if bodies is not None:
+    if model.rigid:
         parts = rigid_lib.place_nodes(model, parts, bodies)
     r, parts, bodies = _rates_and_bodies(model, params, parts, nbrs.idx, bodies)
     dtype = parts.rho.dtype
@@ -147,13 +147,13 @@ def drift(model, state: SimState):
     parts = kick(state.particles, state.rates, 0.5 * dt)
     k = parts.kinematic
     x = jnp.where(k[:, None], parts.x + dt * parts.v, parts.x)
-    if state.rates.shift is not None:
+    if model.shifting:
         x = x + state.rates.shift
     x = model.domain.wrap(x)
     parts = _reflect(model, parts, x, k)
     x = parts.x
     bodies = None
-    if state.bodies is not None:
+    if model.rigid:
         # the grains: half kick and drift of the bodies, nodes placed rigidly
         bodies = rigid_lib.drift(rigid_lib.kick(state.bodies, 0.5 * dt), dt)
         x = rigid_lib.place_nodes(model, replace(parts, x=x), bodies).x
@@ -184,7 +184,7 @@ def _reflect(model, parts, x, kinematic):
             v = v.at[:, axis].set(jnp.where(crossed, -v[:, axis], v[:, axis]))
             flip = flip ^ crossed
     parts = replace(parts, x=x, v=v)
-    if parts.solid is not None and (model.mirror_x or model.mirror_y):
+    if model.solids and (model.mirror_x or model.mirror_y):
         S = parts.solid.S
         parts = replace(parts, solid=replace(parts.solid, S=S.at[:, 2].set(jnp.where(flip, -S[:, 2], S[:, 2]))))
     return parts
@@ -201,7 +201,7 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
     # Seed s2.6: advance rho, v, e (and S) half a step with the old rates so that they
     # are consistent with the new positions when the new rates are evaluated.
     predicted = kick(half, state.rates, 0.5 * dt)
-    if bodies is not None:
+    if model.rigid:
         predicted_bodies = rigid_lib.kick(bodies, 0.5 * dt)
         predicted = rigid_lib.place_nodes(model, predicted, predicted_bodies)
     if model.plasticity:
@@ -209,12 +209,12 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
     rates, predicted, new_bodies = _rates_and_bodies(model, params, predicted, nbrs.idx, predicted_bodies)
     if model.inflow is not None:  # the inlet band moves at the jet's velocity: the inlet takes up its forces
         rates, new_bodies, inlet_force = inflow_lib.hold(model, state.inflow.waiting, predicted, rates, new_bodies)
-    if bodies is not None:
+    if model.rigid:
         bodies = rigid_lib.kick(replace(bodies, A=new_bodies.A, alpha=new_bodies.alpha,
                                         contact=new_bodies.contact), 0.5 * dt)
     wall = half.boundary
     parts = kick(replace(half, rho=jnp.where(wall, predicted.rho, half.rho)), rates, 0.5 * dt)
-    if bodies is not None:
+    if model.rigid:
         parts = rigid_lib.place_nodes(model, parts, bodies)
     if model.summation_density:
         # density (hence p, c) is a function of the new positions only
@@ -241,6 +241,10 @@ def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
 
 def diagnostics(state: SimState):
     """Scalar diagnostics of a state (dict of () arrays).
+
+    A function of the state alone (the time loop records it after every step): it reads which parts the
+    state has (solid state, bodies, inlet books), which are None exactly when the Model compiles none of
+    them; the step itself decides by the Model's switches.
 
     kinetic  sum 1/2 m |v|^2 over moving particles [J/m]
     internal sum m e over moving particles [J/m]
