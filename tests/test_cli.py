@@ -4,6 +4,7 @@ reliability issue), before JAX loads; output files are checked before anything i
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -192,3 +193,26 @@ def test_fit_bad_input_is_one_line(args, msg, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert msg in err and "\n" not in err and "Traceback" not in err
+
+
+def test_console_script_is_the_cli_and_lists_every_validation_case():
+    """pyproject's `awj` script is cli:main; `awj validate --list` names every case; an unknown command is a
+    usage error (exit 2), not a traceback."""
+    import importlib
+    import tomllib
+
+    from awj_jax.validation import list_cases
+
+    root = Path(__file__).resolve().parents[1]
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"awj": "awj_jax.cli:main"}
+    module, attr = scripts["awj"].split(":")
+    assert callable(getattr(importlib.import_module(module), attr))
+    out = subprocess.run([sys.executable, "-m", "awj_jax.cli", "validate", "--list"], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    listed = out.stdout.split()
+    assert all(name in listed for name in list_cases())
+    bad = subprocess.run([sys.executable, "-m", "awj_jax.cli", "no-such-command"], capture_output=True, text=True,
+                         timeout=300)
+    assert bad.returncode == 2 and "usage" in bad.stderr.lower() and "Traceback" not in bad.stderr

@@ -1,6 +1,5 @@
 """Runner: non-finite detection with a report, snapshots, HDF5/XDMF output, CLI."""
 
-import json
 import subprocess
 import sys
 
@@ -67,13 +66,6 @@ def test_cli_lists_scenes_cases_and_fields(capsys):
     assert main(["validate", "--list"]) == 0
     out = capsys.readouterr().out
     assert "water-hammer" in out and "taylor-green" in out
-
-
-def test_console_script_entry_point():
-    out = subprocess.run([sys.executable, "-m", "awj_jax.cli", "validate", "--list"], capture_output=True,
-                         text=True, check=True)
-    assert "water-hammer" in out.stdout
-    json.dumps({})
 
 
 # ------------------------------------------------------------------ kill and resume (real signals, subprocesses)
