@@ -135,7 +135,7 @@ class Numerics:
     gradient_correction: bool = spec(False, doc="linearly corrected velocity gradient in the solid stress rate "
                                      "(Randles & Libersky 1996)")
     contact_stiffness: float | None = spec(None, doc="contact pressure scale K of the contact potential between "
-                                           "bodies (seed eq. 30; default: 0.1 x the smallest bulk modulus "
+                                           "bodies (source paper eq. 30; default: 0.1 x the smallest bulk modulus "
                                            "rho0 c0^2 of the grains and the solids they can touch)", units="Pa",
                                            min=0.0, min_exclusive=True)
     contact_exponent: float = spec(4.0, doc="exponent n of (W(r)/W(dx))^n in the contact potential", min=1.0,
@@ -143,8 +143,9 @@ class Numerics:
     node_acceleration: bool = spec(
         False, doc="include the grains' (previous-step) acceleration a_w in the pressure extrapolated to their "
         "nodes (Adami 2012 moving walls). Off: lagged a_w is unstable when grains collide in water")
-    contact_reach: float = spec(1.5, doc="support of the contact kernel over dx (the seed's is the SPH kernel's, "
-                                "2 h / dx; 1.5 keeps the contact local: see physics/contact.py)", min=1.0, max=4.0)
+    contact_reach: float = spec(1.5, doc="support of the contact kernel over dx (the source paper's is the SPH "
+                                "kernel's, 2 h / dx; 1.5 keeps the contact local: see physics/contact.py)", min=1.0,
+                                max=4.0)
     solid_formulation: Literal["updated-lagrangian", "total-lagrangian"] = spec(
         "updated-lagrangian", doc="SPH formulation of the solids: updated-Lagrangian (kernels at the current "
         "positions, Jaumann stress rate) or total-Lagrangian (kernels and neighbours in the reference "
@@ -216,7 +217,7 @@ class Block:
 
 @dataclasses.dataclass(frozen=True)
 class Grains:
-    """A group of rigid abrasive grains (seed sections 2.3 and 3).
+    """A group of rigid abrasive grains (source paper, sections 2.3 and 3).
 
     Shape: an equilateral triangle of height ``size``, a square of side ``size``, or a convex
     polygon of ``vertices`` (counter-clockwise; it is moved so its centroid is at the origin).
@@ -239,7 +240,8 @@ class Grains:
     layers: int | None = spec(None, doc="layers along the jet (random, uniform)", min=1)
     per_layer: int | None = spec(None, doc="grains per layer (random, uniform)", min=1)
     sampler: Literal["uniform-configuration", "sequential"] = spec(
-        "uniform-configuration", doc="random layout: exact uniform configuration, or the seed's sequential draws")
+        "uniform-configuration",
+        doc="random layout: exact uniform configuration, or the source paper's sequential draws")
     orientation: Literal["symmetric", "full", "fixed"] | None = spec(
         None, doc="orientation: uniform over the grain's period, over 2 pi, or theta0 (default: symmetric "
         "for random, fixed otherwise)")

@@ -1,10 +1,10 @@
-"""Leap-frog time integration (seed s2.6) and time-step control.
+"""Leap-frog time integration (source paper s2.6) and time-step control.
 
 Kick-drift-kick form of the leap-frog scheme: with rates a^n known at t^n,
 
   v^{n+1/2}   = v^n   + dt/2 a^n          (also rho, e)
   x^{n+1}     = x^n   + dt   v^{n+1/2}
-  v*          = v^{n+1/2} + dt/2 a^n      (also rho, e: the seed's "advance half
+  v*          = v^{n+1/2} + dt/2 a^n      (also rho, e: the source paper's "advance half
                                           a step at the start" so that they match x^{n+1})
   a^{n+1}     = rates(x^{n+1}, v*, rho*, e*)
   v^{n+1}     = v^{n+1/2} + dt/2 a^{n+1}  (also rho, e)
@@ -193,12 +193,12 @@ def _reflect(model, parts, x, kinematic):
 def finish(model, params, state: SimState, half, bodies, nbrs) -> SimState:
     """Second half of a step, given :func:`drift`'s output and the neighbour list at its positions.
 
-    Rates at x^{n+1}, then the closing half kick (seed s2.6). Returns the SimState at t + dt.
+    Rates at x^{n+1}, then the closing half kick (source paper s2.6). Returns the SimState at t + dt.
     """
     dt = state.dt
     materials = params.materials
     predicted_bodies = None
-    # Seed s2.6: advance rho, v, e (and S) half a step with the old rates so that they
+    # Source paper s2.6: advance rho, v, e (and S) half a step with the old rates so that they
     # are consistent with the new positions when the new rates are evaluated.
     predicted = kick(half, state.rates, 0.5 * dt)
     if model.rigid:

@@ -1,7 +1,7 @@
 """Material records (data, not code) and their stacked per-scene table.
 
 A :class:`Material` is a validated, frozen record of constants in SI units.
-The built-in library holds the seed paper's water; later modules add solids
+The built-in library holds the source paper's water; later modules add solids
 (Ti-6Al-4V, copper, steel, garnet) by adding fields and records, never code
 branches. A scene may define its own materials in TOML ``[[materials]]``
 tables with the same keys; a scene material with a library name replaces the
@@ -122,7 +122,7 @@ TI6AL4V = Material(
     name="ti6al4v",
     rho0=4430.0,
     eos="mie-gruneisen",
-    # Target EOS (the seed gives none): C0, S, Gamma0 as DESIGN.md s3 (common Ti-6Al-4V values,
+    # Target EOS (the source paper gives none): C0, S, Gamma0 as DESIGN.md s3 (common Ti-6Al-4V values,
     # e.g. Steinberg 1996 / LS-DYNA material libraries).
     c0=5130.0,
     s1=1.028,
@@ -145,7 +145,7 @@ TI6AL4V = Material(
     jc_d3=0.48,
     jc_d4=0.014,
     jc_d5=3.87,
-    source="Feng et al. 2021 (seed) Ti-6Al-4V table: rho, E 110 GPa, nu 0.33, JC A B n C m, eps_dot0 4e-4 /s, "
+    source="Feng et al. 2021 (source paper) Ti-6Al-4V table: rho, E 110 GPa, nu 0.33, JC A B n C m, eps_dot0 4e-4 /s, "
            "Tr, Tm, D1-D5 (D3 in the exp(-D3 sigma*) convention, DESIGN.md s3); EOS C0 5130 m/s, S 1.028, "
            "Gamma0 1.23, cp 526 J/(kg K), Taylor-Quinney 0.9 from DESIGN.md s3",
 )

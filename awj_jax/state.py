@@ -151,7 +151,7 @@ class RigidBodies:
     inertia   (G,)   polar moment of inertia about the centre of mass, per unit depth [kg m]
     A         (G, 2) acceleration of the centre of mass at the current state [m/s^2]
     alpha     (G,)   angular acceleration at the current state [rad/s^2]
-    contact   ()     contact potential energy at the current state [J/m] (seed eq. 30)
+    contact   ()     contact potential energy at the current state [J/m] (source paper eq. 30)
 
     Node k of body b sits at x_k = X_b + R(theta_b) offset_k and moves with
     v_k = V_b + omega_b e_z x (x_k - X_b).

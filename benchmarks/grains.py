@@ -1,9 +1,9 @@
 """What rigid grains cost: the step with and without 50 abrasive grains, at ~20k particles.
 
-Scene: a water jet (``JET_W`` x ``JET_L``, 170 m/s, seed water) just above a
+Scene: a water jet (``JET_W`` x ``JET_L``, 170 m/s, the source paper's water) just above a
 Ti-6Al-4V plate (Johnson-Cook strength, damage and failure), plane strain.
 The ``grains`` variant adds ``N_GRAINS`` garnet triangles of height
-``GRAIN_H`` in the jet (the seed's random layered layout, seed 0); the grains
+``GRAIN_H`` in the jet (the source paper's random layered layout, seed 0); the grains
 displace the water they cover, so both variants have about the same particle
 count. The grains compile the rigid-body dynamics, the node-water boundary
 coupling and the contact force between bodies.

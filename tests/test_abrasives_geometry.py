@@ -1,4 +1,4 @@
-"""Grain geometry, mass properties, the seed's impact vertex and SPH node filling."""
+"""Grain geometry, mass properties, the source paper's impact vertex and SPH node filling."""
 
 from __future__ import annotations
 
@@ -165,7 +165,7 @@ def test_rotate_and_place():
     np.testing.assert_allclose(np.asarray(place(v, jnp.zeros(2, jnp.float32), 0.0)), v, rtol=1e-6)
 
 
-# ---------------------------------------------------------------- the seed's impact vertex
+# ---------------------------------------------------------------- the source paper's impact vertex
 
 
 @pytest.mark.parametrize("left", [True, False])

@@ -90,7 +90,7 @@ def uniform_configuration_cdf(k, lo, usable, d):
 
 
 def reference_rsa(rng, n_layers, k, lo, hi, d, tries):
-    """The seed's procedure written plainly: grain after grain, re-draw until it overlaps nothing."""
+    """The source paper's procedure written plainly: grain after grain, re-draw until it overlaps nothing."""
     out = []
     for _ in range(n_layers):
         xs = []
@@ -252,7 +252,7 @@ def test_full_layer_fits_with_uniform_configuration():
     np.testing.assert_allclose(x[:, 0], -width / 2 + R_C, rtol=1e-5)
 
 
-# ---------------------------------------------------------------- the sequential (seed) sampler
+# ---------------------------------------------------------------- the sequential (source paper's) sampler
 
 
 def test_sequential_sparse_agrees_with_uniform(sparse, sparse_sequential):
@@ -302,7 +302,7 @@ def test_sequential_jam_returns_failure():
 
 
 def test_sequential_profile_inverse_cdf():
-    profile = (1.0, 0.0, 2.0, 1.0)  # the seed's p_k over four equal sub-intervals
+    profile = (1.0, 0.0, 2.0, 1.0)  # the source paper's p_k over four equal sub-intervals
     params = layout_params("random", TRI, layers=15, per_layer=1, sampler="sequential", tries=10, profile=profile,
                            **SPARSE)
     layouts = batched(params, KEYS)

@@ -1,4 +1,4 @@
-"""Contact between bodies (physics/contact.py, seed eq. 30)."""
+"""Contact between bodies (physics/contact.py, source paper eq. 30)."""
 
 import jax
 import jax.numpy as jnp

@@ -20,10 +20,10 @@ from awj_jax.physics import strength as st
 from awj_jax.pytree import replace
 
 # Ti-6Al-4V. E, nu, rho, A, B, n, C, m, T_room, T_melt: Feng et al. 2021 (the
-# seed), Ti-6Al-4V table ("Table 2" in DESIGN.md s3; the seed numbers it
-# "Table 1" twice). cp = 526 J/(kg K) and Taylor-Quinney 0.9: DESIGN.md s3
-# (the seed gives neither). eps_dot0 = 1 /s: the usual JC
-# reference rate, as the brief asks; the seed's table prints 4e-4 /s.
+# source paper), Ti-6Al-4V table ("Table 2" in DESIGN.md s3; the source paper
+# numbers it "Table 1" twice). cp = 526 J/(kg K) and Taylor-Quinney 0.9:
+# DESIGN.md s3 (the source paper gives neither). eps_dot0 = 1 /s: the usual JC
+# reference rate, as the brief asks; the source paper's table prints 4e-4 /s.
 E_TI = 110e9  # Pa
 NU_TI = 0.33
 G_TI = E_TI / (2.0 * (1.0 + NU_TI))  # 41.35 GPa

@@ -2,9 +2,9 @@
 
 * :mod:`~awj_jax.abrasives.geometry` -- reference polygons (triangle, square,
   any convex polygon), rotation and placement, mass/centroid/inertia by
-  triangulation, the seed's impact vertex;
+  triangulation, the source paper's impact vertex;
 * :mod:`~awj_jax.abrasives.nodes` -- surface and interior SPH nodes of a grain;
-* :mod:`~awj_jax.abrasives.layouts` -- random (seed section 3), single-row,
+* :mod:`~awj_jax.abrasives.layouts` -- random (source paper, section 3), single-row,
   double-row, uniform and explicit layouts;
 * :mod:`~awj_jax.abrasives.insert` -- grains into a scene: nodes with their
   body-frame offsets, body mass and inertia, the fluid they displace.

@@ -16,9 +16,9 @@ Shapes (2D, per unit depth):
 
 ``circumradius`` is the largest centroid-to-vertex distance: grains rotate
 about the centroid, so 2 r_c is the diameter of the disc a grain sweeps and
-the clearance the layouts keep (4h/3 for the triangle, seed section 3).
+the clearance the layouts keep (4h/3 for the triangle, source paper section 3).
 
-Mass properties (seed section 3) come from a fan triangulation about the
+Mass properties (source paper, section 3) come from a fan triangulation about the
 centroid x_c: for each sub-triangle t with sides a_t, b_t, c_t, area A_t
 and centroid x_t, with m_t = rho A_t,
 
@@ -28,14 +28,14 @@ and centroid x_t, with m_t = rho A_t,
 (mass [kg/m] and polar moment of inertia [kg m] per unit depth; I = M s^2/12
 for the equilateral triangle, M a^2/6 for the square).
 
-The seed's impact vertex of a triangle with incidence angle theta is
+The source paper's impact vertex of a triangle with incidence angle theta is
 
     a1 = (x0 + (2/3) h cos theta, y0 - (2/3) h sin theta)  left of the axis,
     a1 = (x0 - (2/3) h cos theta, y0 - (2/3) h sin theta)  right of the axis
 
 (the jet travels towards -y). Here it is reference vertex 0 of the triangle
 rotated by ``seed_rotation(theta, left)`` = -theta (left) or pi + theta
-(right). The seed's closed forms for the other two vertices a2, a3 are not
+(right). The source paper's closed forms for the other two vertices a2, a3 are not
 used: they carry a sign slip and describe a triangle centred on (x0, y0)
 only at theta = 45 degrees (DESIGN.md section 4); the other vertices come
 from the rotation instead.
@@ -281,7 +281,7 @@ def place(shape_or_vertices, centre, theta):
 
 
 def impact_vertex(centre, theta, h, left):
-    """Seed's impact vertex a1 of a triangle of height h [m] (seed section 3).
+    """The source paper's impact vertex a1 of a triangle of height h [m] (its section 3).
 
     centre (..., 2) [m], theta (...,) incidence angle [rad], left (...,) bool
     (True: grain left of the jet axis, x0 + ...; False: right, x0 - ...).
@@ -295,9 +295,9 @@ def impact_vertex(centre, theta, h, left):
 
 
 def seed_rotation(theta, left):
-    """Rotation [rad] of the reference triangle whose vertex 0 is the seed's impact vertex a1.
+    """Rotation [rad] of the reference triangle whose vertex 0 is the source paper's impact vertex a1.
 
-    theta (...,) seed incidence angle [rad], left (...,) bool. Returns
+    theta (...,) the source paper's incidence angle [rad], left (...,) bool. Returns
     -theta left of the axis, pi + theta right of it, so that
     ``place(triangle(h), x0, seed_rotation(theta, left))[..., 0, :] == impact_vertex(x0, theta, h, left)``.
     """

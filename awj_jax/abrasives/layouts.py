@@ -1,4 +1,4 @@
-"""Abrasive layouts in the jet: random (seed section 3), rows, uniform lattice.
+"""Abrasive layouts in the jet: random (source paper, section 3), rows, uniform lattice.
 
 Coordinates: x across the jet, centred on its axis (x in [-d_w/2, d_w/2]);
 y along the jet, y in [0, l_w] (the jet travels towards -y, the target side
@@ -8,11 +8,11 @@ centroid (geometry.py). r_c is the grain's circumradius about its centroid
 and D = 2 r_c its circumscribed diameter (4h/3 for a triangle of height h):
 grains whose centres are D apart cannot overlap at any orientation.
 
-Random layout (seed section 3, DESIGN.md section 4):
+Random layout (source paper, section 3; DESIGN.md section 4):
 
 1. N_all = round(phi_m d_w l_w / A_grain).
 2. n_layers layers along the jet, at y_j = (j + 1/2) l_w / n_layers, spaced
-   l_w / n_layers >= D (at most floor(l_w / D) layers, the seed's n_max),
+   l_w / n_layers >= D (at most floor(l_w / D) layers, the source paper's n_max),
    the same number k of grains per layer, n_layers k ~ N_all.
 3. In a layer, centres lie on its centre line, at least r_c from each jet
    edge (the usable line x in [-d_w/2 + r_c, d_w/2 - r_c], of length
@@ -24,11 +24,11 @@ Random layout (seed section 3, DESIGN.md section 4):
      nothing overlaps gives), sampled exactly and without a loop: draw k
      uniforms on [0, L - (k-1) D], sort them, add i D to the i-th. As the
      layer fills up its one-grain marginal piles up at the walls.
-   * ``"sequential"``: the seed's procedure, grain after grain, re-drawing
+   * ``"sequential"``: the source paper's procedure, grain after grain, re-drawing
      only the grain that overlaps one already placed (random sequential
      adsorption), each grain with at most ``tries`` draws; a candidate is
      drawn by inverse CDF from a piecewise-constant profile p over equal
-     sub-intervals of the usable line (uniform by default, the seed's p_k).
+     sub-intervals of the usable line (uniform by default, the source paper's p_k).
      Sequential adsorption jams: on a long line it stalls near a covered
      fraction of 0.7476 (Renyi), short of the floor(L/D)+1 that fit. A grain
      that finds no place is reported (``placed``/``ok`` False, its centre
@@ -38,7 +38,7 @@ Random layout (seed section 3, DESIGN.md section 4):
    own period) or [0, 2 pi) (``"full"``), or all equal to theta0
    (``"fixed"``).
 
-Comparison layouts (seed Figs. 7, 8, 10), with N_all grains from phi_m:
+Comparison layouts (source paper Figs. 7, 8, 10), with N_all grains from phi_m:
 
 * ``"single-row"``: centres on the axis at y_j = (j + 1/2) l_w / N;
 * ``"double-row"``: the same y_j, alternately at x = -d_w/4 and +d_w/4
@@ -183,7 +183,7 @@ def layout_params(kind: str, shape: GrainShape, width: float, length: float, *, 
     theta0       angle of every grain when orientation is "fixed" [rad]
     tries        draws per grain of the sequential sampler
     profile      (J,) non-negative weights of J equal sub-intervals of the usable line, the
-                 seed's p_k (sequential sampler only); default uniform
+                 source paper's p_k (sequential sampler only); default uniform
     layer_keys   (random) draw each layer from its own key, fold_in(key, j): the first layers do not depend on
                  how many follow
 

@@ -1,4 +1,4 @@
-"""Filling a grain with SPH nodes (seed section 3, Fig. 5).
+"""Filling a grain with SPH nodes (source paper, section 3 and Fig. 5).
 
 A placed grain (reference polygon rotated by theta about its centroid and
 moved to x0) is represented by
@@ -6,7 +6,7 @@ moved to x0) is represented by
 * surface nodes on its edges: edge k of length L_k is cut into
   n_k = max(1, round(L_k / dx)) equal segments, so the spacing is ~dx and a
   node sits on every vertex. The outward unit normal at surface node k+1
-  uses its two ring neighbours k and k+2 (seed Fig. 5):
+  uses its two ring neighbours k and k+2 (source paper Fig. 5):
 
       n_{k+1} = (y_{k+2} - y_k, -(x_{k+2} - x_k)) / |x_{k+2} - x_k|
 

@@ -1,6 +1,6 @@
-"""Contact between different bodies (seed eq. 30; Vignjevic, Campbell & Libersky's SPH contact potential).
+"""Contact between different bodies (source paper eq. 30; Vignjevic, Campbell & Libersky's SPH contact potential).
 
-The seed's contact potential of particle i is
+The source paper's contact potential of particle i is
 
     phi_i = sum_j (m_j/rho_j) K_s [W(r_ij)/W(dd)]^n
 
@@ -10,7 +10,7 @@ potential energy (per unit depth) that is symmetric in i and j,
 
     U_ij = K V_i V_j / dd^2 f_ij^n,   f_ij = W(r_ij) / W(dd),   V = m / rho0,
 
-the seed's form is a_i = -grad_i phi_i with K_s = K / (rho_i dd^2), and the force
+the source paper's form is a_i = -grad_i phi_i with K_s = K / (rho_i dd^2), and the force
 on i is the negative gradient, equal and opposite on the pair:
 
     F_i = -dU_ij/dx_i = -K V_i V_j / dd^2 n f_ij^(n-1) F_ij x_ij / W(dd)
@@ -22,20 +22,20 @@ energy E_c = sum_{pairs} U_ij is conserved exactly with the kinetic energy
 (up to the time-integration error). It is reported as ``contact`` in the
 diagnostics.
 
-Reach: the seed evaluates W with the SPH kernel, so bodies feel each other
+Reach: the source paper evaluates W with the SPH kernel, so bodies feel each other
 from 2h (2.6 dx) away, a cushion ~1.6 dx thicker than the particle spacing
 that blunts a grain's tip. Here W is the same kernel with its own smoothing
 length h_c = reach dx / 2 (``numerics.contact_reach``, default 1.5: support
-1.5 dx; reach = 2 h / dx gives the seed's form). On the grain-impact-tc4
+1.5 dx; reach = 2 h / dx gives the source paper's form). On the grain-impact-tc4
 case (normal incidence, s/dx = 24 and 32) the tip penetration is
-8.75 / 9.64 um (10 % apart) with the seed's reach and 10.50 / 10.81 um (3 %
+8.75 / 9.64 um (10 % apart) with the source paper's reach and 10.50 / 10.81 um (3 %
 apart) with 1.5, and the energy drift falls from ~2 % to ~0.2 %.
 
 Contact groups: a rigid grain is a body of its own (its id), the solid
 (target) particles form one body, the fixed walls another; the fluid takes
 no part (it meets the grains through the SPH pressure terms instead). A
 pair is in contact when the groups differ and one of the two is a grain:
-grain-target, grain-grain and grain-wall, the pairs the seed's NCONT lists.
+grain-target, grain-grain and grain-wall, the pairs the source paper's NCONT lists.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Johnson-Cook ductile damage at a material point (seed eqs. 25-26, DESIGN.md s3).
+"""Johnson-Cook ductile damage at a material point (source paper eqs. 25-26, DESIGN.md s3).
 
 Elementwise over particles (arrays of shape (N,)); SI units; pure functions,
 jit-, vmap- and grad-safe. Pairs with :mod:`awj_jax.physics.strength`, whose
@@ -10,14 +10,14 @@ jit-, vmap- and grad-safe. Pairs with :mod:`awj_jax.physics.strength`, whose
         eps_dot* = eps_dot_p / eps_dot0,  T* = clip((T - T_room)/(T_melt - T_room), 0, 1)
     accumulation  D <- D + delta eps_p / eps_f,   failed where D >= 1
 
-Sign of D3. The seed (Feng et al. 2021, eq. 25) prints ``exp(D3 sigma*)``
+Sign of D3. The source paper (Feng et al. 2021, eq. 25) prints ``exp(D3 sigma*)``
 with D3 = +0.48 and sigma* = sigma_m/sigma_eq (eq. 26); that would make the
 failure strain *rise* with triaxiality (0.23 instead of 0.14 in uniaxial
 tension), which is wrong for metals. Here the exponent is ``-D3 sigma*``
 (DESIGN.md s3), so D3 > 0 means less ductility under tension. Parameter sets
 written in the original Johnson & Cook (1985) convention ``exp(D3 sigma*)``
 carry a negative D3 (e.g. Lesuer's Ti-6Al-4V D3 = -0.5); pass ``-D3`` for
-those. (The seed's printed form is self-consistent only if sigma* is read as
+those. (The source paper's printed form is self-consistent only if sigma* is read as
 p/sigma_eq, pressure positive in compression.)
 
 Guards (all documented choices, not physics):
@@ -63,13 +63,13 @@ class JohnsonCookDamageParams:
 def ti6al4v_damage_params(eps_dot0=1.0):
     """Ti-6Al-4V damage constants.
 
-    D1..D5 = -0.09, 0.27, 0.48, 0.014, 3.87: Feng et al. 2021 (the seed),
+    D1..D5 = -0.09, 0.27, 0.48, 0.014, 3.87: Feng et al. 2021 (the source paper),
     Ti-6Al-4V table (DESIGN.md's "Table 2", printed as a second "Table 1"),
     with D3 read in the exp(-D3 sigma*) convention (DESIGN.md s3;
     REFERENCE.md: eps_f(1/3, 1, 0) = -0.09 + 0.27 exp(-0.16) = 0.140).
-    T_room 293 K, T_melt 1878 K: the same table. eps_dot0: the seed's table
+    T_room 293 K, T_melt 1878 K: the same table. eps_dot0: the source paper's table
     prints 4e-4 /s; 1 /s (the usual JC reference rate) is the default here,
-    pass ``eps_dot0=4e-4`` to follow the seed literally.
+    pass ``eps_dot0=4e-4`` to follow the source paper literally.
     """
     return JohnsonCookDamageParams(D1=-0.09, D2=0.27, D3=0.48, D4=0.014, D5=3.87, eps_dot0=eps_dot0,
                                    T_room=293.0, T_melt=1878.0)

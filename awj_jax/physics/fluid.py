@@ -1,4 +1,4 @@
-"""Right-hand side of the SPH equations for fluids and solids (seed eqs. 14-15, 31-32; DESIGN.md s3).
+"""Right-hand side of the SPH equations for fluids and solids (source paper eqs. 14-15, 31-32; DESIGN.md s3).
 
 For particle i with neighbours j (x_ij = x_i - x_j, v_ij = v_i - v_j,
 grad_i W_ij = F_ij x_ij) and the stress sigma = -p I + S (S = 0 in fluids):
@@ -16,7 +16,7 @@ with A_i = sigma_i / (eta_i rho_i), eta = rho (plane strain) or r rho (axisymmet
   interface q_ij = eta_i/eta_j, i.e. (sigma_i + sigma_j)/(rho_i rho_j) in plane strain, which
   keeps a uniform stress force-free across a density jump (water on a metal:
   rho ratio 4.4). The continuity weight is w_ij = 1 within a material and
-  rho_i/rho_j across one (the seed's rho_i sum_j m_j/rho_j form).
+  rho_i/rho_j across one (the source paper's rho_i sum_j m_j/rho_j form).
   Contact between materials carries no tension from a solid: across an
   interface a solid enters with its stress minus its tensile principal part,
   and a solid's density rate and velocity gradient come from its own

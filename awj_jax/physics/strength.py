@@ -19,12 +19,12 @@ Conventions (2D plane strain, DESIGN.md s3)
   spin ``Omega = (L - L^T)/2``.
 * Full stress (for the SPH momentum equation) ``sigma = -p I + S``.
 
-Jaumann rate (seed eq. 19, written as tensors)
-----------------------------------------------
+Jaumann rate (source paper eq. 19, written as tensors)
+------------------------------------------------------
     dS/dt = 2G (eps_dot - tr(eps_dot)/3 I) + S Omega^T + Omega S
 
 With ``Omega = dQ/dt Q^T`` for a rigid motion ``x = Q(t) X``, the
-spin terms give ``S(t) = Q S0 Q^T``: the stress turns with the body. The seed's
+spin terms give ``S(t) = Q S0 Q^T``: the stress turns with the body. The source paper's
 index form ``S^ag R^bg + S^bg R^ag`` with ``R = (dv_a/dx_b - dv_b/dx_a)/2`` is
 the same expression. In components, with ``w = Omega_xy = (L_xy - L_yx)/2``:
 
@@ -36,12 +36,12 @@ the same expression. In components, with ``w = Omega_xy = (L_xy - L_yx)/2``:
 A pure spin turns the principal axes by ``omega_z dt`` with
 ``omega_z = (L_yx - L_xy)/2 = -w`` (counter-clockwise positive).
 
-Johnson-Cook flow stress (seed eqs. 22-24, with the rate typo corrected)
------------------------------------------------------------------------
+Johnson-Cook flow stress (source paper eqs. 22-24, with the rate typo corrected)
+-------------------------------------------------------------------------------
     sigma_y = (A + B eps_p^n) (1 + C max(ln eps_dot*, 0)) (1 - T*^m)
     eps_dot* = eps_dot_p / eps_dot0,   T* = clip((T - T_room)/(T_melt - T_room), 0, 1)
 
-(The seed's eq. 23 prints ``eps_p / eps_0``; it is the dimensionless plastic
+(The source paper's eq. 23 prints ``eps_p / eps_0``; it is the dimensionless plastic
 strain *rate*.)
 
 Radial return (backward Euler, exact at the end of the step)
@@ -131,11 +131,11 @@ def ti6al4v_params(eps_dot0=1.0):
 
     E = 110 GPa, nu = 0.33 (so G = E / 2(1 + nu) = 41.35 GPa), rho 4430 kg/m^3,
     A 1060 MPa, B 1090 MPa, n 0.884, C 0.0117, m 1.1, T_room 293 K,
-    T_melt 1878 K: Feng et al. 2021 (the seed), Ti-6Al-4V table (DESIGN.md s3
-    calls it Table 2; the seed prints it as a second "Table 1").
-    cp = 526 J/(kg K), Taylor-Quinney 0.9: DESIGN.md s3 (not in the seed).
-    eps_dot0: the seed's table prints 4e-4 /s; 1 /s (the usual JC reference
-    rate) is the default here, pass ``eps_dot0=4e-4`` to follow the seed.
+    T_melt 1878 K: Feng et al. 2021 (the source paper), Ti-6Al-4V table (DESIGN.md s3
+    calls it Table 2; the source paper prints it as a second "Table 1").
+    cp = 526 J/(kg K), Taylor-Quinney 0.9: DESIGN.md s3 (not in the source paper).
+    eps_dot0: the source paper's table prints 4e-4 /s; 1 /s (the usual JC reference
+    rate) is the default here, pass ``eps_dot0=4e-4`` to follow the source paper.
     """
     E, nu = 110.0e9, 0.33
     return JohnsonCookParams(G=E / (2.0 * (1.0 + nu)), A=1060.0e6, B=1090.0e6, n=0.884, C=0.0117, m=1.1,

@@ -24,7 +24,7 @@ velocity), each at three resolutions. Reported per run:
   2 dx wide within one grain side of the point of deepest penetration).
   It is the less robust figure at these resolutions: a 2 dx column at the
   bottom of a narrow V also holds particles of its walls;
-* rebound speed, rebound angle (from the target surface, the seed's
+* rebound speed, rebound angle (from the target surface, the source paper's
   alpha_r), spin, and whether the grain had left the target (no contact
   energy) at the end;
 * energy: the largest drift of kinetic + internal + contact energy in the

@@ -7,7 +7,7 @@ keep their initial values to round-off. The metric is the largest of the
 three relative drifts; tolerance 1e-12.
 
 ``grain-collision``: a triangle and a spinning square collide off-centre;
-only the contact force (seed eq. 30) acts. Pair forces are central and
+only the contact force (source paper eq. 30) acts. Pair forces are central and
 equal and opposite, so total linear and angular momentum are conserved to
 round-off: the metric is the larger relative drift, |dP| / |P| and
 |dL| / |L| (tolerance 1e-10, the issue's figure). Interpenetration is checked
