@@ -14,6 +14,7 @@ from awj_jax.abrasives import (
     GrainShape,
     convex_polygon,
     fill_grain,
+    impact_rotation,
     impact_vertex,
     lattice_box_size,
     n_surface_nodes,
@@ -22,7 +23,6 @@ from awj_jax.abrasives import (
     polygon_mass_properties,
     regular_polygon,
     rotate,
-    seed_rotation,
     square,
     triangle,
 )
@@ -169,16 +169,16 @@ def test_rotate_and_place():
 
 
 @pytest.mark.parametrize("left", [True, False])
-def test_impact_vertex_matches_seed_and_grain_is_equilateral(x64, left):
+def test_impact_vertex_matches_the_source_paper_and_grain_is_equilateral(x64, left):
     x0, y0 = (-2.0e-4 if left else 2.0e-4), 7.0e-4
     theta = np.linspace(0.0, np.pi / 2, 7)
     sign = 1.0 if left else -1.0
-    seed = np.stack([x0 + sign * 2 / 3 * H * np.cos(theta), y0 - 2 / 3 * H * np.sin(theta)], axis=1)
+    paper = np.stack([x0 + sign * 2 / 3 * H * np.cos(theta), y0 - 2 / 3 * H * np.sin(theta)], axis=1)
     centre = np.broadcast_to([x0, y0], (len(theta), 2))
-    np.testing.assert_allclose(impact_vertex(centre, theta, H, left), seed, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(impact_vertex(centre, theta, H, left), paper, rtol=0, atol=1e-15)
     # The rotated reference triangle has the impact vertex as vertex 0, and is the intended triangle.
-    verts = np.asarray(place(triangle(H), jnp.asarray(centre), seed_rotation(theta, left)))
-    np.testing.assert_allclose(verts[:, 0, :], seed, rtol=0, atol=1e-15)
+    verts = np.asarray(place(triangle(H), jnp.asarray(centre), impact_rotation(theta, left)))
+    np.testing.assert_allclose(verts[:, 0, :], paper, rtol=0, atol=1e-15)
     np.testing.assert_allclose(sides(verts), 2 * H / math.sqrt(3), rtol=1e-13)
     np.testing.assert_allclose(verts.mean(axis=1), centre, rtol=0, atol=1e-16)
     np.testing.assert_allclose(polygon_area(verts), math.sqrt(3) * H**2 / 3, rtol=1e-13)

@@ -22,7 +22,7 @@ def eps_f(triax, rate=1.0, T=293.0, params=P):
     return np.asarray(dm.failure_strain(jnp.asarray(triax), jnp.asarray(rate), jnp.asarray(T), params))
 
 
-def test_factory_is_the_seed_set():
+def test_factory_is_the_source_paper_set():
     f = dm.ti6al4v_damage_params()
     assert (f.D1, f.D2, f.D3, f.D4, f.D5, f.eps_dot0, f.T_room, f.T_melt) == (D1, D2, D3, D4, D5, 1.0, 293.0, 1878.0)
 
@@ -64,8 +64,8 @@ def test_rate_and_temperature_terms(x64):
     assert float(eps_f(1.0 / 3.0, T=3000.0)) == pytest.approx(base * (1 + D5), rel=1e-12)
     assert float(eps_f(1.0 / 3.0, T=200.0)) == pytest.approx(base, rel=1e-12)
     # a reference rate of 4e-4 /s (the source paper's table) raises eps_f at 1 /s by D4 ln(2500)
-    p_seed = dm.ti6al4v_damage_params(eps_dot0=4e-4)
-    assert float(eps_f(1.0 / 3.0, params=p_seed)) == pytest.approx(base * (1 + D4 * math.log(2500.0)), rel=1e-12)
+    p_paper = dm.ti6al4v_damage_params(eps_dot0=4e-4)
+    assert float(eps_f(1.0 / 3.0, params=p_paper)) == pytest.approx(base * (1 + D4 * math.log(2500.0)), rel=1e-12)
 
 
 def test_triaxiality_of_standard_states(x64):

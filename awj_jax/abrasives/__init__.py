@@ -18,13 +18,13 @@ from awj_jax.abrasives.geometry import (
     GrainShape,
     convex_polygon,
     edge_normals,
+    impact_rotation,
     impact_vertex,
     place,
     polygon_area,
     polygon_mass_properties,
     regular_polygon,
     rotate,
-    seed_rotation,
     square,
     triangle,
 )
@@ -71,7 +71,7 @@ __all__ = [
     "regular_polygon",
     "rotate",
     "sample_layout",
-    "seed_rotation",
+    "impact_rotation",
     "square",
     "triangle",
 ]

@@ -34,7 +34,7 @@ The source paper's impact vertex of a triangle with incidence angle theta is
     a1 = (x0 - (2/3) h cos theta, y0 - (2/3) h sin theta)  right of the axis
 
 (the jet travels towards -y). Here it is reference vertex 0 of the triangle
-rotated by ``seed_rotation(theta, left)`` = -theta (left) or pi + theta
+rotated by ``impact_rotation(theta, left)`` = -theta (left) or pi + theta
 (right). The source paper's closed forms for the other two vertices a2, a3 are not
 used: they carry a sign slip and describe a triangle centred on (x0, y0)
 only at theta = 45 degrees (DESIGN.md section 4); the other vertices come
@@ -294,12 +294,12 @@ def impact_vertex(centre, theta, h, left):
     return jnp.stack([centre[..., 0] + sign * r * jnp.cos(theta), centre[..., 1] - r * jnp.sin(theta)], axis=-1)
 
 
-def seed_rotation(theta, left):
+def impact_rotation(theta, left):
     """Rotation [rad] of the reference triangle whose vertex 0 is the source paper's impact vertex a1.
 
     theta (...,) the source paper's incidence angle [rad], left (...,) bool. Returns
     -theta left of the axis, pi + theta right of it, so that
-    ``place(triangle(h), x0, seed_rotation(theta, left))[..., 0, :] == impact_vertex(x0, theta, h, left)``.
+    ``place(triangle(h), x0, impact_rotation(theta, left))[..., 0, :] == impact_vertex(x0, theta, h, left)``.
     """
     theta = jnp.asarray(theta)
     return jnp.where(jnp.asarray(left), -theta, jnp.pi + theta)
