@@ -240,13 +240,18 @@ def _contents(path) -> dict:
 
 
 def _assert_bitwise(a, b) -> int:
-    """Every dataset and attribute of the files a and b has the same dtype, shape and bytes (NaN included);
-    returns how many were compared."""
+    """Every dataset and attribute of the files a and b has the same dtype, shape and bytes (NaN included;
+    arrays of strings, which h5py reads as object arrays of Python str, element by element); returns how many
+    were compared."""
     ca, cb = _contents(a), _contents(b)
     assert ca.keys() == cb.keys()
     for k in ca:
         x, y = np.asarray(ca[k]), np.asarray(cb[k])
-        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), k
+        assert x.dtype == y.dtype and x.shape == y.shape, k
+        if x.dtype == object:  # the bytes of an object array are pointers
+            assert x.tolist() == y.tolist() and all(isinstance(v, (str, bytes)) for v in x.ravel()), k
+        else:
+            assert x.tobytes() == y.tobytes(), k
     return len(ca)
 
 
