@@ -158,9 +158,14 @@ def _grew(path, size0):
 
 
 def test_sigkill_mid_chunk_and_mid_write_and_sigint_then_resume_is_bitwise(kill_setup):
-    """SIGKILL once in a chunk (after the first checkpoint) and once as a snapshot is being written, then
-    SIGINT (exit 130 after flushing): after each the partial file opens, and the resumed run's file is
-    bitwise the uninterrupted run's (float64, CPU)."""
+    """SIGKILL once in a chunk (after the first checkpoint), then SIGINT (exit 130 after flushing), then SIGKILL
+    as a snapshot is being written: after each the partial file opens, and the resumed run's file is bitwise
+    the uninterrupted run's (float64, CPU).
+
+    The SIGINT comes second, at the first checkpoint the run resumed from the first one writes, so that it
+    falls in the middle of the run whatever the machine's load: sent at the run's last checkpoint instead,
+    it can arrive as the run finishes, which then exits 0 (seen on a loaded 2-core machine, where the
+    mid-write kill before it had landed on the last snapshot but one)."""
     import signal
 
     d, scene, env, ref = kill_setup
@@ -171,13 +176,13 @@ def test_sigkill_mid_chunk_and_mid_write_and_sigint_then_resume_is_bitwise(kill_
     assert _kill_when(p, ckpt.exists, signal.SIGKILL) == -signal.SIGKILL  # mid-chunk: just after a checkpoint
     steps = [read_run(partial).steps[-1]]
     p = subprocess.Popen(cmd + ["--resume", str(out)], env=env, stderr=subprocess.PIPE, text=True)
-    size = partial.stat().st_size  # the resume cuts the file back to the checkpoint, then writes the next snapshot
-    assert _kill_when(p, _grew(partial, size), signal.SIGKILL) == -signal.SIGKILL  # mid-write
-    steps.append(read_run(partial).steps[-1])
-    p = subprocess.Popen(cmd + ["--resume", str(out)], env=env, stderr=subprocess.PIPE, text=True)
     mtime = ckpt.stat().st_mtime_ns
     assert _kill_when(p, lambda: ckpt.stat().st_mtime_ns != mtime, signal.SIGINT) == 130
     assert "interrupted" in p.stderr.read()
+    steps.append(read_run(partial).steps[-1])
+    p = subprocess.Popen(cmd + ["--resume", str(out)], env=env, stderr=subprocess.PIPE, text=True)
+    size = partial.stat().st_size  # the resume cuts the file back to the checkpoint, then writes the next snapshot
+    assert _kill_when(p, _grew(partial, size), signal.SIGKILL) == -signal.SIGKILL  # mid-write
     steps.append(read_run(partial).steps[-1])
     assert not out.exists()  # nothing at the final name until the run is complete
     r = subprocess.run(cmd + ["--resume", str(out)], env=env, capture_output=True, text=True, timeout=600)
