@@ -153,6 +153,14 @@ def _kill_when(proc, ready, sig, timeout=300.0):
     return proc.wait(timeout=120)
 
 
+# `awj` with SIGINT turned into KeyboardInterrupt, as a user's shell delivers Ctrl-C, whatever this test process
+# inherited: an ignored SIGINT is inherited across exec, and Python then installs no handler (in the full suite
+# the child ran on to exit 0 after the SIGINT). Set inside the child, not by a preexec_fn (a fork of this
+# multithreaded JAX process).
+AWJ_WITH_CTRL_C = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                   "sys.argv[0] = 'awj'; runpy.run_module('awj_jax.cli', run_name='__main__', alter_sys=True)")
+
+
 def _grew(path, size0):
     return lambda: path.exists() and path.stat().st_size != size0
 
@@ -175,7 +183,8 @@ def test_sigkill_mid_chunk_and_mid_write_and_sigint_then_resume_is_bitwise(kill_
     p = subprocess.Popen(cmd + [str(scene), "--out", str(out)], env=env, stderr=subprocess.PIPE, text=True)
     assert _kill_when(p, ckpt.exists, signal.SIGKILL) == -signal.SIGKILL  # mid-chunk: just after a checkpoint
     steps = [read_run(partial).steps[-1]]
-    p = subprocess.Popen(cmd + ["--resume", str(out)], env=env, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen([sys.executable, "-c", AWJ_WITH_CTRL_C] + cmd[3:] + ["--resume", str(out)], env=env,
+                         stderr=subprocess.PIPE, text=True)
     mtime = ckpt.stat().st_mtime_ns
     assert _kill_when(p, lambda: ckpt.stat().st_mtime_ns != mtime, signal.SIGINT) == 130
     assert "interrupted" in p.stderr.read()
