@@ -106,3 +106,21 @@ def jet_on_plate_toml(*, plate, jet, speed, lower, upper, dx, plate_material="ti
         solids.append(block(plate_material, *clamp, role="clamp", name="base"))
     blocks = [water, *solids] if jet_first else [*solids, water]
     return scene_toml(*blocks, lower=lower, upper=upper, dx=dx, **scene)
+
+
+# scene-local materials that reuse library names for the other kind: "water" an elastic solid, "ti6al4v" a
+# fluid (tests that post-processing classifies a material by what the scene says, not by its name)
+SWAPPED_MATERIALS = """
+[[materials]]
+name = "water"
+rho0 = 4430.0
+eos = "linear"
+c0 = 5000.0
+strength = "elastic"
+shear_modulus = 4.0e10
+[[materials]]
+name = "ti6al4v"
+rho0 = 1000.0
+eos = "tait"
+c0 = 1480.0
+"""

@@ -6,6 +6,7 @@ import csv
 import h5py
 import numpy as np
 import pytest
+from scenes import SWAPPED_MATERIALS
 
 from awj_jax.config import parse_scene
 from awj_jax.io import RunWriter, read_run
@@ -86,20 +87,8 @@ def snapshot(notch_depth, notch_half, eroded=0, out=0):
 
 # SCENE with the library names swapped: the target and clamp are a scene-local elastic solid named
 # "water", the jet a scene-local fluid named "ti6al4v" (row 0 "water", row 1 "ti6al4v", as in snapshot())
-SWAPPED = SCENE.replace('"ti6al4v"', '"@"').replace('"water"', '"ti6al4v"').replace('"@"', '"water"') + """
-[[materials]]
-name = "water"
-rho0 = 4430.0
-eos = "linear"
-c0 = 5000.0
-strength = "elastic"
-shear_modulus = 4.0e10
-[[materials]]
-name = "ti6al4v"
-rho0 = 1000.0
-eos = "tait"
-c0 = 1480.0
-"""
+SWAPPED = (SCENE.replace('"ti6al4v"', '"@"').replace('"water"', '"ti6al4v"').replace('"@"', '"water"')
+           + SWAPPED_MATERIALS)
 
 
 def write_run(path, snaps, toml=SCENE, meta=None):

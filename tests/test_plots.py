@@ -11,6 +11,7 @@ import matplotlib.image as mpimg  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from scenes import SWAPPED_MATERIALS
 
 from awj_jax import plots  # noqa: E402
 from awj_jax.cli import main  # noqa: E402
@@ -238,19 +239,7 @@ upper = [4e-4, 2e-4]
 material = "ti6al4v"
 lower = [-1e-4, 2.5e-4]
 upper = [1e-4, 4e-4]
-[[materials]]
-name = "water"
-rho0 = 4430.0
-eos = "linear"
-c0 = 5000.0
-strength = "elastic"
-shear_modulus = 4.0e10
-[[materials]]
-name = "ti6al4v"
-rho0 = 1000.0
-eos = "tait"
-c0 = 1480.0
-"""
+""" + SWAPPED_MATERIALS
 
 
 def _legend_colours(ax) -> dict[str, tuple]:
