@@ -1,4 +1,5 @@
-"""The SPH right-hand side (physics/fluid.py) on its own: no spurious force, antisymmetric pair sums.
+"""The SPH right-hand side (physics/fluid.py, its pair sums physics/pair_terms.py) on its own: no spurious force,
+antisymmetric pair sums.
 
 The rates are checked at one state (no time stepping, see test_conservation.py for that): in a doubly
 periodic box every pair term is antisymmetric in (i, j), so the momentum rate sum_i m_i dv_i vanishes to

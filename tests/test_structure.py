@@ -53,6 +53,7 @@ TEST_FILE_OF = {
     "awj_jax.observables": "test_differentiable.py",
     "awj_jax.physics.solid": "test_solid_step.py",
     "awj_jax.physics.pair_inputs": "test_fluid.py",
+    "awj_jax.physics.pair_terms": "test_fluid.py",
     "awj_jax.material_record": "test_kerf_history.py",
     "awj_jax.snapshot": "test_rollout.py",
     "awj_jax.nonfinite": "test_rollout.py",
@@ -81,6 +82,7 @@ DRIVEN_THROUGH = {
     "awj_jax.fitting.uncertainty": "awj_jax.fitting.run",
     "awj_jax.physics.walls": "awj_jax.simulate",
     "awj_jax.physics.pair_inputs": "awj_jax.physics.fluid",
+    "awj_jax.physics.pair_terms": "awj_jax.physics.fluid",  # its sums' antisymmetry, through fluid.rates
     "awj_jax.snapshot": "awj_jax.rollout",
     "awj_jax.nonfinite": "awj_jax.rollout",
     "awj_jax.validation.jc_patch": "awj_jax.validation",
