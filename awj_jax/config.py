@@ -100,7 +100,10 @@ class TimeSpec:
                                   "(0: at every chunk that writes a snapshot)", min=0)
 
 
-TL_GRADIENT_ORDER = 2  # numerics.tl_gradient_order's default, and awj_jax.total_lagrangian's (quadratic weights)
+# The total-Lagrangian defaults, written once: the scene's numerics.tl_* and awj_jax.total_lagrangian's DEFAULT_*
+TL_GRADIENT_ORDER = 2  # gradient weights (quadratic least squares)
+TL_HOURGLASS = 0.0  # alpha of the hourglass control (off; measured effect: validation/oscillating_plate.py)
+TL_VISCOSITY = 0.0  # artificial pair viscosity coefficient (off: the plate needs none to stay stable)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,9 +157,10 @@ class Numerics:
         TL_GRADIENT_ORDER, doc="total-Lagrangian gradient weights: 1 = linear correction (exact for linear "
         "fields), 2 = quadratic least squares (exact for quadratic fields: bending at a free surface; needs "
         "h_factor >= 1.2)")
-    tl_hourglass: float = spec(0.0, doc="total-Lagrangian hourglass control coefficient alpha (Ganzenmueller "
-                               "2015; 0 = off; not conservative)", min=0.0)
-    tl_viscosity: float = spec(0.0, doc="total-Lagrangian artificial pair viscosity coefficient (0 = off)", min=0.0)
+    tl_hourglass: float = spec(TL_HOURGLASS, doc="total-Lagrangian hourglass control coefficient alpha "
+                               "(Ganzenmueller 2015; 0 = off; not conservative)", min=0.0)
+    tl_viscosity: float = spec(TL_VISCOSITY, doc="total-Lagrangian artificial pair viscosity coefficient (0 = off)",
+                               min=0.0)
     max_outflow_fraction: float = spec(0.95, doc="stop the run with a report when more than this fraction of the "
                                        "movable particles has left the box (1: never)", min=0.0, max=1.0,
                                        min_exclusive=True)

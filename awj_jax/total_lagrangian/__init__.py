@@ -24,7 +24,8 @@ The modules, each with its equations (imports run downward, config -> scene -> t
     constitutive             F, Green-Lagrange E, St Venant-Kirchhoff S and psi, first Piola P, Cauchy
                              stress, von Mises, J = det F, the hourglass error
     accelerations            :class:`Params`, the stress, hourglass-control, viscous and gravity accelerations
-                             (:func:`forces`)
+                             (:func:`forces`; DEFAULT_HOURGLASS = config.TL_HOURGLASS and DEFAULT_VISCOSITY =
+                             config.TL_VISCOSITY, the scene's numerics.tl_hourglass and tl_viscosity)
     integration              :class:`State`, energies, the kick-drift-kick leap-frog (:func:`step`,
                              :func:`run`), the stable step
     body                     :class:`Body` from a scene (:func:`from_scene`, :func:`with_params`)

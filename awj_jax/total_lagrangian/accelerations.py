@@ -51,12 +51,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from awj_jax.config import TL_HOURGLASS, TL_VISCOSITY
 from awj_jax.pytree import pytree_dataclass, static_field
 from awj_jax.total_lagrangian.constitutive import components, deformation_components, product, svk_components
 from awj_jax.total_lagrangian.reference_configuration import Reference
 
-DEFAULT_HOURGLASS = 0.0  # alpha of the hourglass control (off; measured effect: validation/oscillating_plate.py)
-DEFAULT_VISCOSITY = 0.0  # artificial viscosity coefficient (off: the plate needs none to stay stable)
+DEFAULT_HOURGLASS = TL_HOURGLASS  # alpha of the hourglass control: the scene's numerics.tl_hourglass default (0, off)
+DEFAULT_VISCOSITY = TL_VISCOSITY  # artificial viscosity coefficient: numerics.tl_viscosity's default (0, off)
 
 
 @pytree_dataclass
