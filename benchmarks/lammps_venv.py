@@ -10,7 +10,7 @@ package: ``smd/tlsph``) and, through the ``mpi`` extra, MPICH's wheel. What the 
   LAMMPS on 2 MPI ranks (one OpenMP thread each: ``OMP_NUM_THREADS=1``), and the same
   ``LD_LIBRARY_PATH`` lets the venv's Python ``import lammps``.
 
-The venv is created and installed into by peer_venv.py, as PySPH's (pysph_venv.py).
+The venv is checked, created and installed into by peer_venv.py, as PySPH's (pysph_venv.py).
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import time
 from pathlib import Path
 
 import peer_venv
@@ -78,16 +77,9 @@ def venv_ok(venv: Path = VENV) -> bool:
 
 def ensure_venv(venv: Path = VENV) -> None:
     """Create the venv and install LAMMPS into it, unless it already works (idempotent)."""
-    if venv_ok(venv):
-        log(f"LAMMPS venv present: {venv}")
-        return
-    t0 = time.perf_counter()
-    peer_venv.create(venv, log)
-    peer_venv.pip_install(venv, LAMMPS_SPEC, log=log)
-    if not venv_ok(venv):
-        raise SystemExit(f"[peers_solid] LAMMPS installed in {venv} but {lmp_executable(venv)} -h does not list "
-                         "smd/tlsph")
-    log(f"LAMMPS venv ready in {time.perf_counter() - t0:.0f} s")
+    peer_venv.ensure(venv, "LAMMPS", venv_ok, lambda v: peer_venv.pip_install(v, LAMMPS_SPEC, log=log),
+                     lambda v: f"[peers_solid] LAMMPS installed in {v} but {lmp_executable(v)} -h does not list "
+                     "smd/tlsph", log)
 
 
 def versions(venv: Path = VENV) -> dict:

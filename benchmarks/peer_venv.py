@@ -1,8 +1,9 @@
-"""A peer code's own git-ignored virtual environment: creating it and pip-installing into it; stdlib only.
+"""A peer code's own git-ignored virtual environment: checking, creating and pip-installing into it; stdlib only.
 
-Used by pysph_venv.py (PySPH, built from its sdist) and lammps_venv.py (LAMMPS, a wheel). The venv is made
-with the base interpreter of the running Python (not the venv running the benchmark), so that the peer's
-packages (e.g. NumPy < 2 for PySPH) never meet ours.
+Used by pysph_venv.py (PySPH, built from its sdist) and lammps_venv.py (LAMMPS, a wheel), whose
+``ensure_venv`` is :func:`ensure` with the peer's own check and install steps. The venv is made with the
+base interpreter of the running Python (not the venv running the benchmark), so that the peer's packages
+(e.g. NumPy < 2 for PySPH) never meet ours.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -38,3 +40,22 @@ def pip_install(venv: Path, *args: str, log=print) -> None:
         tail = "\n".join(line for line in r.stdout.splitlines() if "is ignored" not in line)[-4000:]
         raise SystemExit(f"pip install {' '.join(args)} into {venv} failed ({r.returncode}):\n{tail}")
     log(f"  done in {time.perf_counter() - t0:.0f} s")
+
+
+def ensure(venv: Path, name: str, ok: Callable[[Path], bool], install: Callable[[Path], None],
+           broken: Callable[[Path], str], log=print) -> None:
+    """Make the venv of peer ``name`` work, unless it already does (idempotent): check, create, install,
+    check again.
+
+    ok(venv): the venv works; install(venv): pip-installs the peer into the created venv; broken(venv): the
+    message of the SystemExit raised when the venv still does not work after the install.
+    """
+    if ok(venv):
+        log(f"{name} venv present: {venv}")
+        return
+    t0 = time.perf_counter()
+    create(venv, log)
+    install(venv)
+    if not ok(venv):
+        raise SystemExit(broken(venv))
+    log(f"{name} venv ready in {time.perf_counter() - t0:.0f} s")

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import time
 from pathlib import Path
 
 import peer_venv
@@ -60,20 +59,18 @@ def venv_ok(venv: Path = VENV) -> bool:
     return r.returncode == 0
 
 
-def ensure_venv(venv: Path = VENV) -> None:
-    """Create the venv and build PySPH into it, unless it already works (idempotent)."""
-    if venv_ok(venv):
-        log(f"PySPH venv present: {venv}")
-        return
-    t0 = time.perf_counter()
-    peer_venv.create(venv, log)
+def _install(venv: Path) -> None:
+    """The build dependencies, then PySPH built against them without build isolation."""
     log("installing PySPH build dependencies")
     peer_venv.pip_install(venv, *PYSPH_BUILD_DEPS, log=log)
     log(f"building {PYSPH_SPEC} from source with gcc (about 2-4 minutes on 2 cores)")
     peer_venv.pip_install(venv, "--no-build-isolation", *PYSPH_BUILD_DEPS[:2], PYSPH_SPEC, log=log)
-    if not venv_ok(venv):
-        raise SystemExit("[peers] PySPH installed but does not import; see the pip output above")
-    log(f"PySPH venv ready in {time.perf_counter() - t0:.0f} s")
+
+
+def ensure_venv(venv: Path = VENV) -> None:
+    """Create the venv and build PySPH into it, unless it already works (idempotent)."""
+    peer_venv.ensure(venv, "PySPH", venv_ok, _install,
+                     lambda _: "[peers] PySPH installed but does not import; see the pip output above", log)
 
 
 def versions(venv: Path = VENV) -> dict:
