@@ -125,7 +125,7 @@ class Model:
     h              smoothing length [m] (uniform; static: with the skin it sets the neighbour cutoff)
     dx             initial particle spacing [m]
     artificial_viscosity  compile Monaghan's artificial viscosity (Params.numerics.av_alpha, av_beta)
-    av_balsara     Balsara (1995) limiter of the artificial viscosity (physics/fluid.py)
+    av_balsara     Balsara (1995) limiter of the artificial viscosity (physics/balsara.py)
     viscosity      Newtonian viscous stress (Morris et al. 1997) on/off
     walls          the scene has fixed wall particles (Adami et al. 2012)
     has_gravity    compile the body force (Params.numerics.gravity)

@@ -1,4 +1,4 @@
-"""Balsara limiter of the artificial viscosity (numerics.av_switch, physics/fluid.py): it keeps the
+"""Balsara limiter of the artificial viscosity (numerics.av_switch, physics/balsara.py): it keeps the
 viscosity in compression and removes it from shearing flow, on prescribed periodic fields."""
 
 import jax.numpy as jnp

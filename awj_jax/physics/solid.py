@@ -15,7 +15,8 @@ f_ij = W(r_ij) / W(dx): a short-range repulsion that appears only where the
 material is in tension, which removes the tensile (clumping) instability.
 :func:`tensile_part` gives diag(sigma'_k > 0) rotated back, over rho^2, so
 R = -eps * tensile_part; the same part is what a solid drops across a
-material interface (tension-free contact, physics/fluid.py).
+material interface (tension-free contact: the contact stress is built in
+physics/fluid.py and used in physics/pair_terms.py).
 
 Stress update within a leap-frog step
 -------------------------------------
