@@ -5,7 +5,8 @@ Every builder returns TOML text (so a scene goes through the same validation as 
 * :func:`scene_toml` (domain, discretisation, time, optional numerics) with :func:`block` tables;
 * :func:`periodic_box_toml`: one block filling (part of) a doubly periodic box, a closed system;
 * :func:`one_block_toml`: a single block (a bar, a plate) in a box;
-* :func:`jet_on_plate_toml`: a water jet or slab moving down onto a solid plate, optionally on a clamp.
+* :func:`jet_on_plate_toml`: a water jet or slab moving down onto a solid plate, optionally on a clamp;
+* :func:`jet_grains`: a ``[[grains]]`` group drawn at random in a jet block (for ``extra``).
 
 Numbers are written with ``repr`` (``1.2e-4`` -> ``0.00012``: the same float).
 """
@@ -31,9 +32,9 @@ def block(material, lower, upper, role=None, name=None, velocity=None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def scene_toml(*blocks, lower, upper, dx, name="test", precision=None, t_end=1e-6, chunk_steps=None,
-               snapshots=None, periodic_x=False, periodic_y=False, domain="", time="", numerics=None,
-               extra="") -> str:
+def scene_toml(*blocks, lower, upper, dx, name="test", description=None, precision=None, t_end=1e-6,
+               chunk_steps=None, snapshots=None, periodic_x=False, periodic_y=False, domain="", time="",
+               numerics=None, extra="") -> str:
     """A scene of the ``blocks`` (:func:`block` texts) in the box [lower, upper] at spacing ``dx``.
 
     ``domain`` / ``time`` are extra lines of those tables (e.g. ``'geometry = "axisymmetric"'``; with
@@ -41,7 +42,9 @@ def scene_toml(*blocks, lower, upper, dx, name="test", precision=None, t_end=1e-
     ``numerics`` the body of a ``[numerics]`` table (None: no table), ``extra`` text after the blocks
     (``[[grains]]``, ``[inflow]``, ...). Unset options are left to the scene's defaults.
     """
-    out = [f'name = "{name}"', "[domain]"]
+    out = [f'name = "{name}"']
+    out += [f'description = "{description}"'] if description is not None else []
+    out += ["[domain]"]
     out += [f"lower = {_vec(lower)}", f"upper = {_vec(upper)}"] if lower is not None else []
     out += ["periodic_x = true"] if periodic_x else []
     out += ["periodic_y = true"] if periodic_y else []
@@ -97,15 +100,26 @@ def one_block_toml(material, block_lower, block_upper, *, lower, upper, dx, role
 
 def jet_on_plate_toml(*, plate, jet, speed, lower, upper, dx, plate_material="ti6al4v", plate_name="plate",
                       jet_name="jet", clamp=None, jet_first=True, **scene):
-    """Water ``jet`` (lower, upper) moving down at ``speed`` [m/s] onto a ``plate`` (lower, upper) of solid
-    ``plate_material``, held by a clamp block ``clamp`` (lower, upper) of the same material if given (after the
-    plate). ``jet_first``: the jet is blocks[0] (else the last block). ``scene``: :func:`scene_toml` options."""
-    water = block("water", *jet, name=jet_name, velocity=(0.0, -speed))
+    """Water ``jet`` (lower, upper) moving down at ``speed`` [m/s] (None: at rest) onto a ``plate`` (lower, upper)
+    of solid ``plate_material``, held by a clamp block ``clamp`` (lower, upper) of the same material if given
+    (after the plate). ``jet_first``: the jet is blocks[0] (else the last block). ``scene``: :func:`scene_toml`
+    options."""
+    water = block("water", *jet, name=jet_name, velocity=None if speed is None else (0.0, -speed))
     solids = [block(plate_material, *plate, role="solid", name=plate_name)]
     if clamp is not None:
         solids.append(block(plate_material, *clamp, role="clamp", name="base"))
     blocks = [water, *solids] if jet_first else [*solids, water]
     return scene_toml(*blocks, lower=lower, upper=upper, dx=dx, **scene)
+
+
+def jet_grains(size, *, count=None, concentration=None, seed=None, jet="jet", shape="triangle", layout="random"):
+    """A ``[[grains]]`` group of ``shape`` grains of ``size`` [m] drawn (``layout``) in the block named ``jet``:
+    ``count`` of them or a volume fraction ``concentration``, from ``seed`` (unset: the scene's defaults)."""
+    lines = ["[[grains]]", f'shape = "{shape}"', f"size = {size!r}", f'layout = "{layout}"', f'jet = "{jet}"']
+    lines += [f"count = {count}"] if count is not None else []
+    lines += [f"concentration = {concentration!r}"] if concentration is not None else []
+    lines += [f"seed = {seed}"] if seed is not None else []
+    return "\n".join(lines) + "\n"
 
 
 # scene-local materials that reuse library names for the other kind: "water" an elastic solid, "ti6al4v" a

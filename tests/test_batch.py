@@ -9,56 +9,25 @@ import textwrap
 
 import numpy as np
 import pytest
+from scenes import jet_grains, jet_on_plate_toml
 
 from awj_jax.batch import BatchRunner, build_batch, scene_for_seed
 from awj_jax.config import parse_scene
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
 
-# 0.3 mm of TC4 under a 170 m/s water jet carrying 2 garnet triangles (h = 30 um) at random.
-TINY = """
-name = "tiny-random"
-[domain]
-lower = [-1.5e-4, -1.2e-4]
-upper = [1.5e-4, 1.4e-4]
-[discretisation]
-dx = 1.0e-5
-precision = "{precision}"
-[time]
-t_end = {t_end}
-chunk_steps = 50
-snapshots = 3
-[numerics]
-sort_every_chunks = 0
-[[blocks]]
-name = "target"
-material = "ti6al4v"
-role = "solid"
-lower = [-1.5e-4, -1.0e-4]
-upper = [1.5e-4, 0.0]
-[[blocks]]
-name = "base"
-material = "ti6al4v"
-role = "clamp"
-lower = [-1.5e-4, -1.2e-4]
-upper = [1.5e-4, -1.0e-4]
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-6.0e-5, 2.0e-5]
-upper = [6.0e-5, 1.3e-4]
-velocity = [0.0, -170.0]
-[[grains]]
-shape = "triangle"
-size = 3.0e-5
-layout = "random"
-jet = "jet"
-count = 2
-"""
+
+def tiny_toml(precision="float64", t_end=6e-8, layout="random"):
+    """0.3 mm of TC4 on a clamp under a 170 m/s water jet carrying 2 garnet triangles (h = 30 um) at random."""
+    return jet_on_plate_toml(plate=((-1.5e-4, -1.0e-4), (1.5e-4, 0.0)), clamp=((-1.5e-4, -1.2e-4), (1.5e-4, -1.0e-4)),
+                             jet=((-6.0e-5, 2.0e-5), (6.0e-5, 1.3e-4)), speed=170.0, plate_name="target",
+                             jet_first=False, lower=(-1.5e-4, -1.2e-4), upper=(1.5e-4, 1.4e-4), dx=1.0e-5,
+                             name="tiny-random", precision=precision, t_end=t_end, chunk_steps=50, snapshots=3,
+                             numerics="sort_every_chunks = 0", extra=jet_grains(3.0e-5, count=2, layout=layout))
 
 
 def tiny(precision="float64", t_end=6e-8, overrides=()):
-    return parse_scene(TINY.format(precision=precision, t_end=t_end), list(overrides))
+    return parse_scene(tiny_toml(precision, t_end), list(overrides))
 
 
 def single(scene, seed, chunk_steps=50):
@@ -145,7 +114,7 @@ def test_sharded_over_two_devices_equals_unsharded():
 
 
 def test_a_seed_needs_a_random_layout():
-    scene = parse_scene(TINY.format(precision="float32", t_end=1e-8).replace('layout = "random"', 'layout = "uniform"'))
+    scene = parse_scene(tiny_toml("float32", 1e-8, layout="uniform"))
     with pytest.raises(ConfigError, match="no \\[\\[grains\\]\\] group with layout = 'random'"):
         scene_for_seed(scene, 1)
     with pytest.raises(ConfigError, match="seed = -1 is out of range"):

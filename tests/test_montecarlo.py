@@ -12,7 +12,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from test_batch import TINY
+from scenes import jet_grains, jet_on_plate_toml
+from test_batch import tiny_toml
 
 from awj_jax import atomic
 from awj_jax.cli import main
@@ -25,7 +26,7 @@ from awj_jax.montecarlo import KERF_RULE, METRICS, read_monte_carlo, summarize
 def mc_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("mc")
     scene = d / "tiny.toml"
-    scene.write_text(TINY.format(precision="float32", t_end=1.2e-7))
+    scene.write_text(tiny_toml("float32", 1.2e-7))
     out = d / "tiny_mc.h5"
     assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "2", "--out", str(out), "--quiet"]) == 0
     first = read_monte_carlo(out)
@@ -77,7 +78,7 @@ def test_statistics_of_known_samples():
 
 def test_bad_arguments_are_clear_errors(tmp_path, capsys):
     scene = tmp_path / "tiny.toml"
-    scene.write_text(TINY.format(precision="float32", t_end=1e-8))
+    scene.write_text(tiny_toml("float32", 1e-8))
     assert main(["montecarlo", str(scene), "--seeds", "0"]) == 2
     assert "--seeds 0 is out of range" in capsys.readouterr().err
     assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "0"]) == 2
@@ -153,46 +154,17 @@ def test_the_file_records_each_materials_kind(mc_run, tmp_path):
 # twice as wide as needed nothing overflows (each overflow compiles the step again: ~50 s on 2 cores). With
 # the default head-room (1.25) member 0 of the first batch overflows its cell list at step 50, between two
 # checkpoints: the slow tests resume across that reallocation.
-MC_KILL = """
-name = "mc-kill"
-[domain]
-lower = [-1.2e-4, -8.0e-5]
-upper = [1.2e-4, 1.6e-4]
-[discretisation]
-dx = 2.0e-5
-precision = "float64"
-[time]
-t_end = 8.0e-8
-chunk_steps = 10
-snapshots = 4
-[numerics]
-sort_every_chunks = 0
-capacity_multiplier = {capacity}
-[[blocks]]
-name = "target"
-material = "ti6al4v"
-role = "solid"
-lower = [-1.2e-4, -6.0e-5]
-upper = [1.2e-4, 0.0]
-[[blocks]]
-name = "base"
-material = "ti6al4v"
-role = "clamp"
-lower = [-1.2e-4, -8.0e-5]
-upper = [1.2e-4, -6.0e-5]
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-6.0e-5, 2.0e-5]
-upper = [6.0e-5, 1.4e-4]
-velocity = [0.0, -170.0]
-[[grains]]
-shape = "triangle"
-size = 4.0e-5
-layout = "random"
-jet = "jet"
-count = 2
-"""
+def mc_kill_toml(capacity):
+    """60 um of TC4 on a clamp under a 170 m/s water jet carrying 2 triangles (h = 40 um) at random; neighbour
+    lists ``capacity`` times as wide as needed."""
+    return jet_on_plate_toml(plate=((-1.2e-4, -6.0e-5), (1.2e-4, 0.0)), clamp=((-1.2e-4, -8.0e-5), (1.2e-4, -6.0e-5)),
+                             jet=((-6.0e-5, 2.0e-5), (6.0e-5, 1.4e-4)), speed=170.0, plate_name="target",
+                             jet_first=False, lower=(-1.2e-4, -8.0e-5), upper=(1.2e-4, 1.6e-4), dx=2.0e-5,
+                             name="mc-kill", precision="float64", t_end=8.0e-8, chunk_steps=10, snapshots=4,
+                             numerics=f"sort_every_chunks = 0\ncapacity_multiplier = {capacity}",
+                             extra=jet_grains(4.0e-5, count=2))
+
+
 MC_ARGS = ["--seeds", "3", "--first", "17", "--batch", "2", "--quiet"]
 
 
@@ -205,7 +177,7 @@ def _kill_setup(tmp_path_factory, capacity):
     the reference run in a fresh process as a user would start it."""
     d = tmp_path_factory.mktemp("mckill")
     scene = d / "mc-kill.toml"
-    scene.write_text(MC_KILL.format(capacity=capacity))
+    scene.write_text(mc_kill_toml(capacity))
     env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(d / "jax-cache"), JAX_PLATFORMS="cpu",
                JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0", JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="0")
     ref = d / "ref.h5"
