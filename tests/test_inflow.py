@@ -7,6 +7,7 @@ import math
 import jax
 import numpy as np
 import pytest
+from scenes import block, jet_grains, scene_toml
 
 from awj_jax.abrasives.layouts import sample_layouts
 from awj_jax.abrasives.stream import layer_spacing
@@ -16,51 +17,21 @@ from awj_jax.schema import ConfigError
 SPEED = 300.0
 
 
-def inflow_toml(precision="float64", t_end=4.0e-7, grains=True, pool=True, extra="", inflow_extra="", seed=3):
+def inflow_toml(precision="float64", t_end=4.0e-7, grains=True, pool=True, inflow_extra="", seed=3, jet_bottom=1.1e-4,
+                jet_top=3.0e-4, velocity=(0.0, -SPEED), layout="random", inflow_jet="jet", extra_blocks=()):
     """A jet 80 um wide fed at 300 m/s through the top of a 0.2 x 0.3 mm box onto a pool of water at rest 0.1 mm
     deep (it hits at 0.03 us; the water-hammer wave reaches the inlet band: the band has a force; the pool leaves
     through the bottom and, with 24 spare slots, the water fed reuses its slots); triangles 50 um high at
-    phi = 0.15, one per layer, layers 120 um apart: one in the box at t = 0, one enters at 0.19 us."""
-    pool_block = """
-[[blocks]]
-name = "pool"
-material = "water"
-lower = [-1.0e-4, 0.0]
-upper = [1.0e-4, 1.0e-4]
-""" if pool else ""
-    grain_block = f"""
-[[grains]]
-shape = "triangle"
-size = 5.0e-5
-jet = "jet"
-concentration = 0.15
-layout = "random"
-seed = {seed}
-""" if grains else ""
-    return f"""
-name = "inflow-test"
-[domain]
-lower = [-1.0e-4, 0.0]
-upper = [1.0e-4, 3.0e-4]
-[discretisation]
-dx = 1.0e-5
-precision = "{precision}"
-[time]
-t_end = {t_end}
-chunk_steps = 40
-snapshots = 0
-{extra}
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-4.0e-5, 1.1e-4]
-upper = [4.0e-5, 3.0e-4]
-velocity = [0.0, -{SPEED}]
-{pool_block}{grain_block}
-[inflow]
-jet = "jet"
-{inflow_extra}
-"""
+    phi = 0.15, one per layer, layers 120 um apart: one in the box at t = 0, one enters at 0.19 us.
+
+    The jet block spans y in [``jet_bottom``, ``jet_top``] at ``velocity``; ``extra_blocks`` (:func:`block`
+    texts) follow the pool; ``[inflow]`` feeds the block named ``inflow_jet`` (``inflow_extra``: its other keys)."""
+    blocks = [block("water", (-4.0e-5, jet_bottom), (4.0e-5, jet_top), name="jet", velocity=velocity)]
+    blocks += [block("water", (-1.0e-4, 0.0), (1.0e-4, 1.0e-4), name="pool")] if pool else []
+    grain_group = jet_grains(5.0e-5, concentration=0.15, seed=seed, layout=layout) if grains else ""
+    return scene_toml(*blocks, *extra_blocks, lower=(-1.0e-4, 0.0), upper=(1.0e-4, 3.0e-4), dx=1.0e-5,
+                      name="inflow-test", precision=precision, t_end=t_end, chunk_steps=40, snapshots=0,
+                      extra=f'{grain_group}[inflow]\njet = "{inflow_jet}"\n{inflow_extra}\n')
 
 
 @pytest.fixture(scope="module")
@@ -245,30 +216,21 @@ def test_a_longer_stream_keeps_the_layers_of_a_shorter_one():
     ("band_rows = 9", "reaches below the jet block"),
 ])
 def test_an_inflow_band_over_a_solid_is_a_clear_error(change, message):
-    text = inflow_toml(precision="float32", grains=False, pool=False, inflow_extra=change).replace(
-        'lower = [-4.0e-5, 1.1e-4]', 'lower = [-4.0e-5, 2.2e-4]').replace("[inflow]", """
-[[blocks]]
-name = "target"
-material = "ti6al4v"
-role = "solid"
-lower = [-1.0e-4, 0.0]
-upper = [1.0e-4, 1.2e-4]
-
-[inflow]""")
+    target = block("ti6al4v", (-1.0e-4, 0.0), (1.0e-4, 1.2e-4), role="solid", name="target")
+    text = inflow_toml(precision="float32", grains=False, pool=False, inflow_extra=change, jet_bottom=2.2e-4,
+                       extra_blocks=[target])
     with pytest.raises(ConfigError) as err:
         parse_scene(text)
     assert message in str(err.value)
 
 
-@pytest.mark.parametrize("old, new, message", [
-    ('upper = [4.0e-5, 3.0e-4]', 'upper = [4.0e-5, 2.9e-4]', "must be the domain's upper edge"),
-    (f'velocity = [0.0, -{SPEED}]', 'velocity = [10.0, -300.0]', "feeds along -y"),
-    ('[inflow]\njet = "jet"', '[inflow]\njet = "nozzle"', "names no block"),
-    ('layout = "random"', 'layout = "uniform"', "needs layout = 'random' with concentration"),
+@pytest.mark.parametrize("change, message", [
+    ({"jet_top": 2.9e-4}, "must be the domain's upper edge"),
+    ({"velocity": (10.0, -SPEED)}, "feeds along -y"),
+    ({"inflow_jet": "nozzle"}, "names no block"),
+    ({"layout": "uniform"}, "needs layout = 'random' with concentration"),
 ])
-def test_bad_inflow_scenes_are_clear_errors(old, new, message):
-    text = inflow_toml(precision="float32")
-    assert old in text
+def test_bad_inflow_scenes_are_clear_errors(change, message):
     with pytest.raises(ConfigError) as err:
-        parse_scene(text.replace(old, new, 1))
+        parse_scene(inflow_toml(precision="float32", **change))
     assert message in str(err.value)
