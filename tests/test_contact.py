@@ -4,24 +4,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import block, scene_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.physics import contact, fluid, rigid
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 
-TWO_GRAINS = """
-name = "two"
-[domain]
-lower = [0.0, 0.0]
-upper = [1.0e-3, 1.0e-3]
-[discretisation]
-dx = 2.0e-5
-precision = "float64"
-[time]
-t_end = 1e-7
-dt = 1e-9
-[[grains]]
+
+def two_grains_toml(x2, *blocks):
+    """A triangle (h = 160 um) at x = 0.4 mm and a square (120 um) at x = ``x2`` [m] at rest in an empty 1 mm box
+    (with the ``blocks``, if any)."""
+    return scene_toml(*blocks, lower=(0.0, 0.0), upper=(1.0e-3, 1.0e-3), dx=2.0e-5, name="two", precision="float64",
+                      t_end=1e-7, time="dt = 1e-9", extra=f"""[[grains]]
 size = 1.6e-4
 centres = [[0.4e-3, 0.5e-3]]
 angles = [0.0]
@@ -30,7 +25,7 @@ shape = "square"
 size = 1.2e-4
 centres = [[{x2}, 0.53e-3]]
 angles = [0.3]
-"""
+""")
 
 
 def _rates(prep, parts):
@@ -40,7 +35,7 @@ def _rates(prep, parts):
 
 @pytest.mark.slow  # ~2 min on 2 cores
 def test_contact_force_is_minus_the_gradient_of_the_contact_energy(x64):
-    prep = prepare(parse_scene(TWO_GRAINS.format(x2=0.605e-3)))
+    prep = prepare(parse_scene(two_grains_toml(0.605e-3)))
     model, mats = prep.built.model, prep.built.params
     assert model.contact
     parts = rigid.place_nodes(model, prep.built.particles, prep.built.bodies)
@@ -69,7 +64,7 @@ def test_contact_force_is_minus_the_gradient_of_the_contact_energy(x64):
 
 
 def test_no_contact_out_of_reach_and_within_one_body(x64):
-    prep = prepare(parse_scene(TWO_GRAINS.format(x2=0.75e-3)))
+    prep = prepare(parse_scene(two_grains_toml(0.75e-3)))
     model = prep.built.model
     parts = rigid.place_nodes(model, prep.built.particles, prep.built.bodies)
     r = _rates(prep, parts)
@@ -78,17 +73,8 @@ def test_no_contact_out_of_reach_and_within_one_body(x64):
 
 
 def test_contact_groups(x64):
-    text = TWO_GRAINS.format(x2=0.75e-3) + """
-[[blocks]]
-material = "ti6al4v"
-role = "solid"
-lower = [0.0, 0.0]
-upper = [1.0e-3, 1.0e-4]
-[[blocks]]
-material = "water"
-lower = [0.0, 0.8e-3]
-upper = [1.0e-3, 1.0e-3]
-"""
+    text = two_grains_toml(0.75e-3, block("ti6al4v", (0.0, 0.0), (1.0e-3, 1.0e-4), role="solid"),
+                           block("water", (0.0, 0.8e-3), (1.0e-3, 1.0e-3)))
     prep = prepare(parse_scene(text))
     p = prep.built.particles
     g = np.asarray(contact.groups(prep.built.model.kinds, p))

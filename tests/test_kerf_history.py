@@ -6,7 +6,7 @@ import csv
 import h5py
 import numpy as np
 import pytest
-from scenes import SWAPPED_MATERIALS
+from scenes import SWAPPED_MATERIALS, jet_on_plate_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.io import RunWriter, read_run
@@ -24,33 +24,10 @@ from awj_jax.material_record import scene_record
 from awj_jax.scene import material_names
 
 DX = 1e-5
-SCENE = f"""
-name = "synthetic"
-[domain]
-lower = [-3e-4, -2e-4]
-upper = [3e-4, 2e-4]
-[discretisation]
-dx = {DX}
-[time]
-t_end = 1e-6
-[[blocks]]
-name = "target"
-material = "ti6al4v"
-role = "solid"
-lower = [-2e-4, -1e-4]
-upper = [2e-4, 0.0]
-[[blocks]]
-name = "base"
-material = "ti6al4v"
-role = "clamp"
-lower = [-3e-4, -2e-4]
-upper = [3e-4, -1e-4]
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [-5e-5, 5e-5]
-upper = [5e-5, 1e-4]
-"""
+# a TC4 target 0.4 x 0.1 mm on a clamp with a block of water at rest above it (the layout of snapshot())
+SCENE = jet_on_plate_toml(plate=((-2e-4, -1e-4), (2e-4, 0.0)), clamp=((-3e-4, -2e-4), (3e-4, -1e-4)),
+                          jet=((-5e-5, 5e-5), (5e-5, 1e-4)), speed=None, plate_name="target", jet_first=False,
+                          lower=(-3e-4, -2e-4), upper=(3e-4, 2e-4), dx=DX, name="synthetic")
 
 
 def lattice(lo, hi):

@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import periodic_box_toml
+from scenes import block, periodic_box_toml
 
 from awj_jax.config import load_scene, parse_scene
 from awj_jax.params import ParamError, get_param, set_param, set_params
@@ -12,17 +12,11 @@ from awj_jax.rollout import advance
 from awj_jax.scene import build, initial_particles
 from awj_jax.simulate import prepare
 
+# TC4 filling the lower half of a 1.2 mm periodic box, a water jet the upper half moving down at 50 m/s
 SOLID_ON_WATER = periodic_box_toml(n=12, material="ti6al4v", role="solid", height=0.5, extra="""
 [numerics]
 artificial_stress = 0.3
-""", extra_blocks="""
-[[blocks]]
-name = "jet"
-material = "water"
-lower = [0.0, 6.0e-4]
-upper = [1.2e-3, 1.2e-3]
-velocity = [0.0, -50.0]
-""")
+""", extra_blocks=block("water", (0.0, 6.0e-4), (1.2e-3, 1.2e-3), name="jet", velocity=(0.0, -50.0)))
 
 
 def test_paths_read_and_write_one_leaf():

@@ -11,7 +11,7 @@ import matplotlib.image as mpimg  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from scenes import SWAPPED_MATERIALS
+from scenes import SWAPPED_MATERIALS, block, scene_toml
 
 from awj_jax import plots  # noqa: E402
 from awj_jax.cli import main  # noqa: E402
@@ -221,25 +221,9 @@ def test_cli_plot(run_path, tmp_path, capsys):
 
 # a scene whose scene-local "water" is an elastic solid (the target) and whose scene-local "ti6al4v" is a
 # fluid: library names of the other kind
-SWAPPED = f"""
-name = "swapped"
-[domain]
-lower = [-4e-4, -1e-4]
-upper = [4e-4, 5e-4]
-[discretisation]
-dx = {DX}
-[time]
-t_end = 2e-6
-[[blocks]]
-material = "water"
-role = "solid"
-lower = [-4e-4, 0.0]
-upper = [4e-4, 2e-4]
-[[blocks]]
-material = "ti6al4v"
-lower = [-1e-4, 2.5e-4]
-upper = [1e-4, 4e-4]
-""" + SWAPPED_MATERIALS
+SWAPPED = scene_toml(block("water", (-4e-4, 0.0), (4e-4, 2e-4), role="solid"),
+                     block("ti6al4v", (-1e-4, 2.5e-4), (1e-4, 4e-4)), lower=(-4e-4, -1e-4), upper=(4e-4, 5e-4),
+                     dx=DX, name="swapped", t_end=2e-6, extra=SWAPPED_MATERIALS)
 
 
 def _legend_colours(ax) -> dict[str, tuple]:

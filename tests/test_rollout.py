@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import box, stirred
+from scenes import block, scene_toml
 
 from awj_jax.cli import main
 from awj_jax.io import RunWriter, read_run
@@ -70,38 +71,12 @@ def test_cli_lists_scenes_cases_and_fields(capsys):
 
 # ------------------------------------------------------------------ kill and resume (real signals, subprocesses)
 
-SMALL_WATER_HAMMER = """
-name = "wh-small"
-description = "coarse water hammer (float64) for the kill/resume tests"
-
-[domain]
-lower = [0.0, -6.0e-5]
-upper = [2.4e-4, 8.0e-4]
-periodic_x = true
-
-[discretisation]
-dx = 2.0e-5
-precision = "float64"
-
-[time]
-t_end = 1.4e-6
-chunk_steps = 20
-snapshots = 5
-
-[[blocks]]
-name = "wall"
-material = "water"
-role = "wall"
-lower = [0.0, -6.0e-5]
-upper = [2.4e-4, 0.0]
-
-[[blocks]]
-name = "slab"
-material = "water"
-lower = [0.0, 0.0]
-upper = [2.4e-4, 6.0e-4]
-velocity = [0.0, -170.0]
-"""
+SMALL_WATER_HAMMER = scene_toml(
+    block("water", (0.0, -6.0e-5), (2.4e-4, 0.0), role="wall", name="wall"),
+    block("water", (0.0, 0.0), (2.4e-4, 6.0e-4), name="slab", velocity=(0.0, -170.0)),
+    lower=(0.0, -6.0e-5), upper=(2.4e-4, 8.0e-4), periodic_x=True, dx=2.0e-5, name="wh-small",
+    description="coarse water hammer (float64) for the kill/resume tests", precision="float64", t_end=1.4e-6,
+    chunk_steps=20, snapshots=5)
 
 
 @pytest.fixture(scope="module")

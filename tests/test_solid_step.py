@@ -83,13 +83,8 @@ def test_rigid_rotation_keeps_stress_invariants(x64, corrected):
 def test_uniform_stress_across_water_tc4_interface_is_in_equilibrium(x64):
     """Water above TC4 at one uniform pressure: no net force on the interface rows (the
     interface form (sigma_i + sigma_j)/(rho_i rho_j)); the plain form would push them apart."""
-    extra = """
-[[blocks]]
-material = "water"
-lower = [0.0, 7.0e-4]
-upper = [1.4e-3, 1.4e-3]
-"""
-    built = build(parse_scene(solid_box_toml(extra_blocks=extra)))
+    water = block("water", (0.0, 7.0e-4), (1.4e-3, 1.4e-3))
+    built = build(parse_scene(solid_box_toml(extra_blocks=water)))
     p = built.particles
     assert built.model.interfaces
     from awj_jax.materials import TI6AL4V, WATER
