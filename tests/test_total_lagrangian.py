@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scenes import block, scene_toml
 
 from awj_jax import total_lagrangian as tl
 from awj_jax.config import parse_scene
@@ -25,34 +26,12 @@ shear_modulus = 715563.5062611807
 """
 
 
-def block_toml(nx=12, ny=7, dx=1e-3, precision="float64", extra="", blocks=None, material="rubber"):
-    """An nx x ny block of rubber in a box (no clamp): a free body."""
+def block_toml(nx=12, ny=7, dx=1e-3, precision="float64", blocks=(), material="rubber"):
+    """An nx x ny block of rubber in a box (no clamp): a free body; ``blocks`` (:func:`block` texts) replace it."""
     lx, ly = nx * dx, ny * dx
-    blocks = blocks or f"""
-[[blocks]]
-name = "body"
-material = "{material}"
-role = "solid"
-lower = [0.0, 0.0]
-upper = [{lx}, {ly}]
-"""
-    return f"""
-name = "tl-block"
-[domain]
-lower = [-{lx}, -{ly}]
-upper = [{2 * lx}, {2 * ly}]
-[discretisation]
-dx = {dx}
-precision = "{precision}"
-[time]
-t_end = 1.0
-cfl = 0.3
-[numerics]
-solid_formulation = "total-lagrangian"
-{extra}
-{RUBBER}
-{blocks}
-"""
+    blocks = blocks or (block(material, (0.0, 0.0), (lx, ly), role="solid", name="body"),)
+    return scene_toml(*blocks, lower=(-lx, -ly), upper=(2 * lx, 2 * ly), dx=dx, name="tl-block", precision=precision,
+                      t_end=1.0, time="cfl = 0.3", numerics='solid_formulation = "total-lagrangian"', extra=RUBBER)
 
 
 def free_body(order=1, **kw):
@@ -185,20 +164,8 @@ def test_free_body_conserves_momentum_and_energy(x64, order, hourglass):
 
 
 def test_clamped_particles_stay_put(x64):
-    blocks = """
-[[blocks]]
-name = "clamp"
-material = "rubber"
-role = "clamp"
-lower = [0.0, 0.0]
-upper = [0.003, 0.006]
-[[blocks]]
-name = "body"
-material = "rubber"
-role = "solid"
-lower = [0.003, 0.0]
-upper = [0.012, 0.006]
-"""
+    blocks = (block("rubber", (0.0, 0.0), (0.003, 0.006), role="clamp", name="clamp"),
+              block("rubber", (0.003, 0.0), (0.012, 0.006), role="solid", name="body"))
     scene = parse_scene(block_toml(blocks=blocks))
     body = tl.from_scene(scene, _stirred(scene), order=1)
     clamped = np.asarray(body.ref.clamped)
@@ -239,14 +206,7 @@ def test_config_rejects_bad_total_lagrangian_coefficients():
 
 
 def test_config_rejects_total_lagrangian_with_water():
-    blocks = """
-[[blocks]]
-name = "pool"
-material = "water"
-role = "fluid"
-lower = [0.0, 0.0]
-upper = [0.01, 0.005]
-"""
+    blocks = (block("water", (0.0, 0.0), (0.01, 0.005), role="fluid", name="pool"),)
     with pytest.raises(ConfigError, match=r"solid_formulation = 'total-lagrangian'.*blocks\[0\] \(pool\).*'fluid'"):
         parse_scene(block_toml(blocks=blocks))
 
