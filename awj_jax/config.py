@@ -134,6 +134,9 @@ class Numerics:
                               "damage constants; 0: the plain switch at D = 1)", min=0.0, max=1.0)
     gradient_correction: bool = spec(False, doc="linearly corrected velocity gradient in the solid stress rate "
                                      "(Randles & Libersky 1996)")
+    solid_force_correction: bool = spec(
+        False, doc="corrected kernel gradient L_i grad_i W_ij (Bonet & Lok 1999) in the stress force between "
+        "solid particles of one material, and in their velocity gradient (implies gradient_correction there)")
     contact_stiffness: float | None = spec(None, doc="contact pressure scale K of the contact potential between "
                                            "bodies (source paper eq. 30; default: 0.1 x the smallest bulk modulus "
                                            "rho0 c0^2 of the grains and the solids they can touch)", units="Pa",

@@ -142,6 +142,8 @@ class Model:
     damage_softening  smooth damage relaxation over a band of D (Params.numerics.damage_band; else the switch)
     artificial_stress  compile Monaghan's artificial stress (Params.numerics.artificial_stress, _exponent)
     gradient_correction  linearly corrected velocity gradient for the stress rate
+    solid_force_correction  Bonet & Lok (1999) corrected kernel gradient in the solid-solid stress force (and
+                   the velocity gradient) of one material; its moments come from a pre-pass
     axisymmetric   r-z geometry (x = r, y = z; axis at x = 0)
     mirror_x, mirror_y  symmetry (mirror) planes at x = 0 / y = 0 of the state coordinates
     clamps         the scene has clamped particles
@@ -181,6 +183,7 @@ class Model:
     damage_softening: bool = False
     artificial_stress: bool = False
     gradient_correction: bool = False
+    solid_force_correction: bool = False
     axisymmetric: bool = False
     mirror_x: bool = False
     mirror_y: bool = False

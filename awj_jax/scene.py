@@ -136,6 +136,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         damage_softening=kinds.has_failure and n.damage_band > 0.0,
         artificial_stress=n.artificial_stress > 0.0,
         gradient_correction=n.gradient_correction,
+        solid_force_correction=n.solid_force_correction,
         axisymmetric=scene.domain.geometry == "axisymmetric",
         mirror_x=scene.domain.mirror_x,
         mirror_y=scene.domain.symmetry_y,

@@ -136,6 +136,10 @@ def rates(model, params, parts, idx, accel=None):
     inp = _inputs(model, params, parts, v_visc, keep, fluid)
     if model.av_balsara and model.artificial_viscosity:
         inp = replace(inp, balsara=_balsara(model, inp, parts, idx, pairs_of))
+    minv = None
+    if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
+        minv = _inverse_moments(model, inp, parts, idx, pairs_of)
+        inp = replace(inp, Bc=jnp.swapaxes(minv, 1, 2).reshape(-1, 4))
 
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
@@ -152,7 +156,7 @@ def rates(model, params, parts, idx, accel=None):
     vr_over_r = inp.inv_r * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
     dS = None
     if model.solids:
-        dS = solid_lib.stress_rate(model.kinds, materials, parts, _gradient(sums), vr_over_r)
+        dS = solid_lib.stress_rate(model.kinds, materials, parts, _gradient(sums, minv), vr_over_r)
     if model.axisymmetric:
         sig_hoop = -parts.p + (inp.S[:, 3] if model.solids else 0.0)
         drho = drho - parts.rho * vr_over_r
@@ -318,11 +322,59 @@ def _mirror(model, x, pairs: Pairs, refl) -> Pairs:
                  f=model.kernel_fn.grad_factor(r2, model.h))
 
 
-def _gradient(sums: PairSums):
-    """Velocity gradient (N, 2, 2) from the pair sums' ``grad`` (corrected by ``moment`` when present)."""
+def _gradient(sums: PairSums, minv=None):
+    """Velocity gradient (N, 2, 2) from the pair sums' ``grad`` (corrected by ``moment`` when present, or
+    times the pre-pass's M^-1 (N, 2, 2) when given)."""
     lxx, lxy, lyx, lyy = sums.grad
     grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
+    if minv is not None:
+        return grad @ minv
     return grad if sums.moment is None else gradients.apply_correction(grad, *sums.moment)
+
+
+def _inverse_moments(model, inp, parts, idx, pairs_of):
+    """M_i^-1 (N, 2, 2) of the moments M_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij of a solid's own
+    material (mirror images included; the areas V_j = m_j / eta_j of the velocity gradient); the identity
+    on rows with a degenerate M and on non-solid rows (gradients.inverse_moment)."""
+    def block(idx_b, rows):
+        return _with_mirrors(model, parts.x, pairs_of(idx_b, rows), rows, pairs_of,
+                             lambda pr, refl: _moment_terms(model, inp, pr))
+
+    minv = gradients.inverse_moment(*map_rows(model.row_block, block, idx), parts.rho.dtype)
+    solid = model.kinds.is_solid(parts.mat) & parts.moving
+    return jnp.where(solid[:, None, None], minv, jnp.eye(2, dtype=minv.dtype))
+
+
+def _moment_terms(model, inp, pairs):
+    """Row sums (mxx, mxy, myx, myy), each (B,), of M = sum_j V_j (x_j - x_i) (x) grad_i W_ij over the
+    pairs of one material (pairs may be mirrored: their dx, dy are)."""
+    g, own = pairs.gather, pairs.own
+    vol = jnp.where(_pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
+            jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
+
+
+def _corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy):
+    """Pair stress force over m_j, (fx, fy) each (B, K): (S_i - p_i I) B_i grad W / (eta_i rho_i) + the same of
+    j (Bonet & Lok 1999) on the solid pairs of one material ``corr`` (B, K), where the pressure part left
+    the pair coefficient; elsewhere the plain A_i ci + A_j cj of the deviatoric stress (ai, aj (B, K, 3)).
+    B_j of a mirror image has its off-diagonal terms times sxy, like the shear stress."""
+    g, own = pairs.gather, pairs.own
+    bi, bj = own(inp.Bc)[:, None, :], g(inp.Bc)
+    gix = jnp.where(corr, bi[..., 0] * gx + bi[..., 1] * gy, gx)
+    giy = jnp.where(corr, bi[..., 2] * gx + bi[..., 3] * gy, gy)
+    gjx = jnp.where(corr, bj[..., 0] * gx + sxy * bj[..., 1] * gy, gx)
+    gjy = jnp.where(corr, sxy * bj[..., 2] * gx + bj[..., 3] * gy, gy)
+    pi = jnp.where(corr, own(inp.Ap)[:, None], 0.0)
+    pj = jnp.where(corr, g(inp.Ap), 0.0)
+    ixx, iyy, ixy = ai[..., 0] * ci - pi, ai[..., 1] * ci - pi, ai[..., 2] * ci
+    jxx, jyy, jxy = aj[..., 0] * cj - pj, aj[..., 1] * cj - pj, sxy * aj[..., 2] * cj
+    fx = ixx * gix + ixy * giy + jxx * gjx + jxy * gjy
+    fy = ixy * gix + iyy * giy + jxy * gjx + jyy * gjy
+    return fx, fy
 
 
 def _pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
@@ -354,6 +406,10 @@ def _pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     else:
         ci, cj = 1.0, 1.0
     coef = own(inp.Ap)[:, None] * ci + g(inp.Ap) * cj
+    corrected = model.solids and model.solid_force_correction
+    if corrected:  # the solid pairs of one material take their pressure force with the corrected gradient
+        corr = mask & (same & own(inp.solid)[:, None] if model.interfaces else True)
+        coef = jnp.where(corr, 0.0, coef)
     diffusion = model.density_diffusion
     if model.artificial_viscosity or diffusion:
         cbar = 0.5 * (own(inp.c)[:, None] + g(inp.c))  # mean sound speed of the pair
@@ -409,11 +465,18 @@ def _pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
             ri, rj = own(inp.R), g(inp.R)
             fn = (model.kernel_fn.w(pairs.r2, h) / model.kernel_fn.w(jnp.asarray(model.dx**2, pairs.r2.dtype), h))
             fn = safe_pow(fn, inp.as_exponent)  # zero, with zero gradients, beyond the support
-            txx = txx + (ri[:, 0][:, None] + rj[..., 0]) * fn
-            tyy = tyy + (ri[:, 1][:, None] + rj[..., 1]) * fn
-            txy = txy + (ri[:, 2][:, None] + sxy * rj[..., 2]) * fn
-        fx = mj * (txx * gx + txy * gy)
-        fy = mj * (txy * gx + tyy * gy)
+            rxx = (ri[:, 0][:, None] + rj[..., 0]) * fn
+            ryy = (ri[:, 1][:, None] + rj[..., 1]) * fn
+            rxy = (ri[:, 2][:, None] + sxy * rj[..., 2]) * fn
+            txx, tyy, txy = txx + rxx, tyy + ryy, txy + rxy
+        if corrected:
+            fx, fy = _corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy)
+            if model.artificial_stress:  # with the plain gradient
+                fx, fy = fx + rxx * gx + rxy * gy, fy + rxy * gx + ryy * gy
+            fx, fy = mj * fx, mj * fy
+        else:
+            fx = mj * (txx * gx + txy * gy)
+            fy = mj * (txy * gx + tyy * gy)
         dvx = dvx + jnp.sum(fx, axis=1)
         dvy = dvy + jnp.sum(fy, axis=1)
         de = de - 0.5 * jnp.sum(du * fx + dw * fy, axis=1)
@@ -440,7 +503,7 @@ def _pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
             vol = jnp.where(same, vol, 0.0)
         grad = (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
                 jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1))
-        if model.gradient_correction:
+        if model.gradient_correction and not corrected:  # (corrected: M^-1 from the pre-pass)
             moment = (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
                       jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
     return PairSums(dvx=dvx, dvy=dvy, drho=drho, de=de, grad=grad, moment=moment)

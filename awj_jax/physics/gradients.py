@@ -41,12 +41,20 @@ def _block_gradient(parts, pairs, corrected: bool):
 def apply_correction(grad, mxx, mxy, myx, myy):
     """L M^-1 for gradients grad (B, 2, 2) and the moment sums M = sum_j V_j (x_j - x_i) (x) grad_i W_ij,
     given by components (B,) each; rows with a degenerate M (isolated particle) stay uncorrected."""
+    return grad @ inverse_moment(mxx, mxy, myx, myy, grad.dtype)
+
+
+def inverse_moment(mxx, mxy, myx, myy, dtype):
+    """M^-1 (B, 2, 2) of the moment sums M[a, b] = sum_j V_j (x_j - x_i)_a grad_i W_ij,b (components (B,)
+    each); the identity where M is degenerate (an isolated or few-neighbour particle: plain gradient).
+
+    The corrected kernel gradient is M^-T grad_i W_ij: sum_j V_j (f_j - f_i) M^-T grad_i W_ij is exact
+    for any linear f."""
     det = mxx * myy - mxy * myx
     ok = jnp.abs(det) > 1e-6 * (mxx * mxx + myy * myy + 1e-300)
     inv_det = jnp.where(ok, 1.0 / jnp.where(ok, det, 1.0), 0.0)
     minv = jnp.stack([jnp.stack([myy, -mxy], -1), jnp.stack([-myx, mxx], -1)], -2) * inv_det[:, None, None]
-    minv = jnp.where(ok[:, None, None], minv, jnp.eye(2, dtype=grad.dtype))
-    return grad @ minv
+    return jnp.where(ok[:, None, None], minv, jnp.eye(2, dtype=dtype))
 
 
 def velocity_gradient(model, parts, idx, corrected: bool = False):

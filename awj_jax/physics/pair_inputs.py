@@ -51,6 +51,8 @@ class PairInputs:
       As       (N, 3) in-plane S_xx, S_yy, S_xy over (eta rho) (solids)
       As_c     (N, 3) As less the tensile principal part, for pairs across an interface (solids and interfaces)
       solid    (N,) bool, material has a deviatoric stress (solids and interfaces)
+      Bc       (N, 4) corrected-gradient matrix B_i = M_i^-T as (B_xx, B_xy, B_yx, B_yy): the solid force
+               between particles of one material uses B_i grad_i W_ij (solid_force_correction)
       R        (N, 3) Monaghan's artificial stress over the density terms; as_exponent () (artificial_stress)
       mu       (N,) dynamic viscosity [Pa s] (viscosity)
       av_alpha, av_beta  () Monaghan's coefficients (artificial_viscosity)
@@ -75,6 +77,7 @@ class PairInputs:
     As: Array | None = None
     As_c: Array | None = None
     solid: Array | None = None
+    Bc: Array | None = None
     R: Array | None = None
     as_exponent: Array | None = None
     mu: Array | None = None
