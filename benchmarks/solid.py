@@ -28,6 +28,14 @@ per resolution, via ``run_case(name, ["discretisation.dx=<m>", ...])``. It
 records the case's stepping wall time and its final length / face diameter
 errors, and plots |error| against wall time to ``benchmarks/results/solid_taylor.png``.
 
+**Resolution study** (``--only taylor-resolution``): the same copper bar at R0/dx = 6, 15, 30
+(``--taylor-ratios``) for the default solid force and for the Bonet & Lok corrected force
+(``--variants default corrected``; corrected = ``numerics.solid_force_correction=true``), against the
+finite-element bar of the same constants (``taylor-bar-cu-146-fem``'s reference, read from
+``results/validation.jsonl``). Besides length and face it records whether the bar came to rest: the energy
+error max |E(t) - E(0)| / E(0), the fastest particle at the end and the particles lost (left the box). Points
+are merged into the existing section by (variant, R0/dx), so a study can be run a part at a time.
+
 Results go to ``benchmarks/results/solid.json`` (``--out``); a run of one
 part keeps the other part's section of an existing file. Each section stores
 the machine description and the load average before and after (the 1-minute
@@ -208,6 +216,80 @@ def run_taylor(args) -> dict:
             "points": points}
 
 
+VARIANTS = {"default": [], "corrected": ["numerics.solid_force_correction=true"]}
+
+
+def fem_reference_mm() -> tuple[float, float, str]:
+    """(length, face diameter) [mm] of the finite-element copper bar and where they come from: the stored
+    ``taylor-bar-cu-146-fem`` result of results/validation.jsonl, else a run of the finite elements."""
+    path = RESULTS / "validation.jsonl"
+    if path.exists():
+        for line in path.read_text().splitlines():
+            r = json.loads(line)
+            if r.get("case") == "taylor-bar-cu-146-fem":
+                return r["reference"], r["details"]["face_diameter_reference_mm"], str(path.name)
+    from awj_jax.config import load_scene
+    from awj_jax.validation import taylor_bar
+
+    length, diameter, _ = taylor_bar.fem_reference(load_scene(TAYLOR_CASE)[0])
+    return 1e3 * length, 1e3 * diameter, "awj_jax.validation.taylor_fem (run now)"
+
+
+def resolution_point(ratio: float, variant: str) -> dict:
+    """One point of the resolution study (own process): the copper bar at dx = R0 / ratio."""
+    import numpy as np
+
+    from awj_jax.validation import taylor_bar
+
+    dx = taylor_radius() / ratio
+    overrides = [f"discretisation.dx={dx!r}", *VARIANTS[variant]]
+    t0 = time.perf_counter()
+    scene, res, length, diameter = taylor_bar.simulate(overrides)
+    parts, d = res.state.particles, res.diagnostics
+    active = np.asarray(parts.active)
+    speed = np.linalg.norm(np.asarray(parts.v, dtype=np.float64), axis=1)
+    energy = np.asarray(d["kinetic"], dtype=np.float64) + np.asarray(d["internal"], dtype=np.float64)
+    finite = all(bool(np.all(np.isfinite(np.asarray(a)))) for a in (parts.x, parts.v, parts.solid.S))
+    return {"variant": variant, "r0_over_dx": ratio, "dx_m": dx, "overrides": overrides,
+            "particles": int(res.particles), "steps": int(res.steps), "wall_s": res.wall_s,
+            "wall_s_per_step": res.wall_s / max(res.steps, 1), "process_wall_s": time.perf_counter() - t0,
+            "final_length_mm": 1e3 * length, "face_diameter_mm": 1e3 * diameter,
+            "energy_error": float(np.abs(energy - energy[0]).max() / energy[0]),
+            "kinetic_energy_left": float(d["kinetic"][-1] / d["kinetic"][0]),
+            "max_speed_end_m_s": float(speed[active].max()), "particles_lost": int((~active).sum()),
+            "max_plastic_strain": float(np.asarray(parts.solid.eps_p)[active].max()), "finite": finite,
+            "precision": scene.discretisation.precision}
+
+
+def run_taylor_resolution(args, old: dict | None, save) -> dict:
+    """The resolution study section, passed to ``save`` after each point; points of ``old`` not rerun are
+    kept."""
+    length_ref, face_ref, source = fem_reference_mm()
+    points = {(p["variant"], p["r0_over_dx"]): p for p in (old or {}).get("points", [])}
+    load0 = load_average()
+
+    def section():
+        return {"machine": machine_info(), "note": args.note, "load_average_before": load0,
+                "load_average_after": load_average(), "case": TAYLOR_CASE,
+                "fem_reference": {"final_length_mm": length_ref, "face_diameter_mm": face_ref, "source": source},
+                "variants": {k: VARIANTS[k] for k in sorted({v for v, _ in points})},
+                "points": sorted(points.values(), key=lambda p: (p["variant"], p["r0_over_dx"]))}
+
+    for variant in args.variants:
+        for ratio in args.taylor_ratios:
+            p = _child(["--resolution-point", repr(ratio), variant])
+            p["length_error"] = p["final_length_mm"] / length_ref - 1.0
+            p["diameter_error"] = p["face_diameter_mm"] / face_ref - 1.0
+            p["load_average_after"] = load_average()
+            points[(variant, ratio)] = p
+            print(f"{variant} R0/dx = {ratio:g}: length {p['final_length_mm']:.3f} mm ({_pct(p['length_error'])}), "
+                  f"face {p['face_diameter_mm']:.3f} mm ({_pct(p['diameter_error'])}), energy error "
+                  f"{p['energy_error']:.2e}, max speed {p['max_speed_end_m_s']:.2f} m/s, lost {p['particles_lost']}, "
+                  f"{p['steps']} steps in {p['wall_s']:.1f} s", flush=True)
+            save(section())
+    return section()
+
+
 def taylor_plot(section: dict, path: Path) -> None:
     """Speed against error: x = stepping wall time [s], y = |relative error| [%] of length and diameter."""
     import matplotlib
@@ -288,6 +370,21 @@ def markdown(report: dict) -> str:
                          f"{_fmt(p['face_diameter_mm'])} | {_pct(p['diameter_error'])} | "
                          f"{'pass' if p['passed'] else 'FAIL'} |")
         lines.append("")
+    tr = report.get("taylor_resolution")
+    if tr:
+        ref = tr["fem_reference"]
+        lines += [f"Resolution study, `{tr['case']}` against the finite elements ({ref['final_length_mm']:.2f} mm, "
+                  f"face {ref['face_diameter_mm']:.2f} mm). Machine: {tr['machine']['cpu']} "
+                  f"({tr['machine']['cores']} cores); load {tr.get('load_average_before')} -> "
+                  f"{tr.get('load_average_after')}" + (f"; {tr['note']}" if tr.get("note") else "") + ".", "",
+                  "| force | R0/dx | particles | steps | wall s | length mm | error | face mm | error | "
+                  "energy error | max speed m/s | lost |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for p in tr["points"]:
+            lines.append(f"| {p['variant']} | {p['r0_over_dx']:g} | {p['particles']} | {p['steps']} | "
+                         f"{p['wall_s']:.1f} | {p['final_length_mm']:.3f} | {_pct(p['length_error'])} | "
+                         f"{p['face_diameter_mm']:.3f} | {_pct(p['diameter_error'])} | {p['energy_error']:.1e} | "
+                         f"{p['max_speed_end_m_s']:.2f} | {p['particles_lost']} |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -297,7 +394,10 @@ def _fmt(v) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", choices=["throughput", "taylor"], help="run one part (default: both)")
+    ap.add_argument("--only", choices=["throughput", "taylor", "taylor-resolution"],
+                    help="run one part (default: throughput and taylor)")
+    ap.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=sorted(VARIANTS),
+                    help="solid force of the resolution study (default: both)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny sizes for a smoke test: --sizes 400 --steps 20 --taylor-ratios 3 6 unless given")
     ap.add_argument("--sizes", type=int, nargs="+", help="target particle counts (default 5000 20000)")
@@ -314,6 +414,7 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", action="store_true", help="print the tables of an existing --out JSON and exit")
     ap.add_argument("--point", nargs=4, metavar=("GEOMETRY", "SIZE", "DTYPE", "STEPS"), help=argparse.SUPPRESS)
     ap.add_argument("--taylor-point", metavar="RATIO", help=argparse.SUPPRESS)
+    ap.add_argument("--resolution-point", nargs=2, metavar=("RATIO", "VARIANT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
     if args.markdown:
@@ -325,6 +426,9 @@ def main(argv=None) -> int:
         return 0
     if args.taylor_point:  # child process: one Taylor resolution, JSON on stdout
         print(json.dumps(taylor_point(float(args.taylor_point), args.taylor_set), default=str))
+        return 0
+    if args.resolution_point:  # child process: one point of the resolution study, JSON on stdout
+        print(json.dumps(resolution_point(float(args.resolution_point[0]), args.resolution_point[1])))
         return 0
 
     args.sizes = args.sizes or ([400] if args.quick else [5000, 20000])
@@ -349,6 +453,12 @@ def main(argv=None) -> int:
             report["taylor"]["quick"] = args.quick
             taylor_plot(report["taylor"], Path(args.plot))
             print(f"wrote {args.plot}")
+    if args.only == "taylor-resolution":
+        def save(section):  # after every point: a long study keeps what it measured
+            report["taylor_resolution"] = section
+            out.write_text(json.dumps(report, indent=2, default=str))
+
+        run_taylor_resolution(args, report.get("taylor_resolution"), save)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2, default=str))
     print(f"wrote {out}")
