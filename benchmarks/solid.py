@@ -277,7 +277,14 @@ def run_taylor_resolution(args, old: dict | None, save) -> dict:
 
     for variant in args.variants:
         for ratio in args.taylor_ratios:
-            p = _child(["--resolution-point", repr(ratio), variant])
+            try:
+                p = _child(["--resolution-point", repr(ratio), variant])
+            except RuntimeError as exc:  # an unstable run (the runner's guards stop it): a measured result
+                points[(variant, ratio)] = {"variant": variant, "r0_over_dx": ratio, "failed": str(exc)[-600:],
+                                            "load_average_after": load_average()}
+                print(f"{variant} R0/dx = {ratio:g}: FAILED {str(exc)[-300:]}", flush=True)
+                save(section())
+                continue
             p["length_error"] = p["final_length_mm"] / length_ref - 1.0
             p["diameter_error"] = p["face_diameter_mm"] / face_ref - 1.0
             p["load_average_after"] = load_average()
@@ -380,6 +387,9 @@ def markdown(report: dict) -> str:
                   "| force | R0/dx | particles | steps | wall s | length mm | error | face mm | error | "
                   "energy error | max speed m/s | lost |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for p in tr["points"]:
+            if "failed" in p:
+                lines.append(f"| {p['variant']} | {p['r0_over_dx']:g} | unstable: {p['failed'][-160:]} |")
+                continue
             lines.append(f"| {p['variant']} | {p['r0_over_dx']:g} | {p['particles']} | {p['steps']} | "
                          f"{p['wall_s']:.1f} | {p['final_length_mm']:.3f} | {_pct(p['length_error'])} | "
                          f"{p['face_diameter_mm']:.3f} | {_pct(p['diameter_error'])} | {p['energy_error']:.1e} | "

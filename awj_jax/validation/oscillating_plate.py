@@ -48,6 +48,8 @@ crossings agree to 0.1 %; energy = kinetic + elastic, largest |E(t) - E(0)| / E(
       with hourglass control alpha = 1        1.135   1.084   1.059   1.031
     updated-Lagrangian, corrected gradient    1.21    1.15    1.12    1.10     (first zero crossing x 2)
     updated-Lagrangian, plain gradient        1.33    1.27    -       -
+    updated-Lagrangian, corrected force       1.152   1.092   1.066   -        (first zero crossing x 2)
+      (numerics.solid_force_correction, Bonet & Lok; fit 1.154 at H/dx 6; wall 229 / 133 / 363 s, load 9-13)
 
 The TL plate converges; the full case (H/dx = 10) measures 0.2618 s, +3.1 %. With the linear correction the
 one-sided neighbourhood at the free surfaces misses part of the bending strain (the discrete energy of an
@@ -65,7 +67,9 @@ The 2D plane-strain continuum (Q4 finite elements, 400 x 40) gives 0.2551 s, so 
 good to 0.5 % for this L/H. The updated-Lagrangian plate is too soft: artificial stress (about 2 %; without
 it the plate breaks up), and the through-thickness resolution of the bending stress at the free surfaces,
 which converges slowly (the full case at H/dx = 10 measures 0.284 s, +11.7 %). At Vf = 0.005 its period is
-about 2 % longer than at 0.05.
+about 2 % longer than at 0.05. The Bonet & Lok corrected stress force (numerics.solid_force_correction) halves
+the excess (+6.6 % at H/dx = 10, still outside 5 %), but it is not the default: the copper Taylor bar with it
+goes unstable at R0/dx = 15 (docs/validation.md).
 """
 
 from __future__ import annotations
