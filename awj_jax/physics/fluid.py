@@ -3,7 +3,8 @@
 One evaluation, in order: the density by kernel summation (``model.summation_density``), pressure and
 sound speed from the EOS, the wall (Adami) and rigid-node extrapolation (physics/walls.py), the
 per-particle :class:`~awj_jax.physics.pair_inputs.PairInputs`, the Balsara factor (physics/balsara.py),
-the pair pass (physics/pair_terms.py, with the ghosts of the symmetry planes, physics/mirrors.py) and the
+the corrected-gradient moments (physics/force_correction.py, numerics.solid_force_correction), the
+pair pass (physics/pair_terms.py, with the ghosts of the symmetry planes, physics/mirrors.py) and the
 shifting (physics/shifting.py), the contact forces (physics/contact.py), the stress rate
 (physics/solid.py), then the per-particle terms below and the rigid nodes' force.
 
@@ -39,7 +40,7 @@ import jax.numpy as jnp
 from awj_jax.physics import balsara as balsara_lib
 from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import damage as damage_lib
-from awj_jax.physics import gradients
+from awj_jax.physics import force_correction, gradients
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import solid as solid_lib
 from awj_jax.physics import walls as walls_lib
@@ -99,6 +100,10 @@ def rates(model, params, parts, idx, accel=None):
     inp = _inputs(model, params, parts, v_visc, keep, fluid)
     if model.av_balsara and model.artificial_viscosity:
         inp = replace(inp, balsara=balsara_lib.factor(model, inp, parts, idx, pairs_of))
+    minv = None
+    if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
+        minv = force_correction.inverse_moments(model, inp, parts, idx, pairs_of)
+        inp = replace(inp, Bc=jnp.swapaxes(minv, 1, 2).reshape(-1, 4))
 
     def block(idx_b, rows):
         pairs = pairs_of(idx_b, rows)
@@ -115,7 +120,7 @@ def rates(model, params, parts, idx, accel=None):
     vr_over_r = inp.inv_r * parts.v[:, 0] if model.axisymmetric else 0.0  # hoop strain rate
     dS = None
     if model.solids:
-        dS = solid_lib.stress_rate(model.kinds, materials, parts, _gradient(sums), vr_over_r)
+        dS = solid_lib.stress_rate(model.kinds, materials, parts, _gradient(sums, minv), vr_over_r)
     if model.axisymmetric:
         sig_hoop = -parts.p + (inp.S[:, 3] if model.solids else 0.0)
         drho = drho - parts.rho * vr_over_r
@@ -189,10 +194,13 @@ def _inputs(model, params, parts, v_visc, keep=None, fluid=None) -> PairInputs:
         delta=num.density_diffusion if model.density_diffusion else None)
 
 
-def _gradient(sums: PairSums):
-    """Velocity gradient (N, 2, 2) from the pair sums' ``grad`` (corrected by ``moment`` when present)."""
+def _gradient(sums: PairSums, minv=None):
+    """Velocity gradient (N, 2, 2) from the pair sums' ``grad`` (corrected by ``moment`` when present, or
+    times the pre-pass's M^-1 (N, 2, 2) when given)."""
     lxx, lxy, lyx, lyy = sums.grad
     grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
+    if minv is not None:
+        return grad @ minv
     return grad if sums.moment is None else gradients.apply_correction(grad, *sums.moment)
 
 

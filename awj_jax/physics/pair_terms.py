@@ -78,6 +78,26 @@ def pair_mask(model, inp, pairs):
     return row_mask(inp.moving, pairs)
 
 
+def corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy):
+    """Pair stress force over m_j, (fx, fy) each (B, K): (S_i - p_i I) B_i grad W / (eta_i rho_i) + the same of
+    j (Bonet & Lok 1999) on the solid pairs of one material ``corr`` (B, K), where the pressure part left
+    the pair coefficient; elsewhere the plain A_i ci + A_j cj of the deviatoric stress (ai, aj (B, K, 3)).
+    B_j of a mirror image has its off-diagonal terms times sxy, like the shear stress."""
+    g, own = pairs.gather, pairs.own
+    bi, bj = own(inp.Bc)[:, None, :], g(inp.Bc)
+    gix = jnp.where(corr, bi[..., 0] * gx + bi[..., 1] * gy, gx)
+    giy = jnp.where(corr, bi[..., 2] * gx + bi[..., 3] * gy, gy)
+    gjx = jnp.where(corr, bj[..., 0] * gx + sxy * bj[..., 1] * gy, gx)
+    gjy = jnp.where(corr, sxy * bj[..., 2] * gx + bj[..., 3] * gy, gy)
+    pi = jnp.where(corr, own(inp.Ap)[:, None], 0.0)
+    pj = jnp.where(corr, g(inp.Ap), 0.0)
+    ixx, iyy, ixy = ai[..., 0] * ci - pi, ai[..., 1] * ci - pi, ai[..., 2] * ci
+    jxx, jyy, jxy = aj[..., 0] * cj - pj, aj[..., 1] * cj - pj, sxy * aj[..., 2] * cj
+    fx = ixx * gix + ixy * giy + jxx * gjx + jxy * gjy
+    fy = ixy * gix + iyy * giy + jxy * gjx + jyy * gjy
+    return fx, fy
+
+
 def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     """Row sums of one block (:class:`~awj_jax.physics.pair_inputs.PairSums`), each (B,).
 
@@ -107,6 +127,10 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     else:
         ci, cj = 1.0, 1.0
     coef = own(inp.Ap)[:, None] * ci + g(inp.Ap) * cj
+    corrected = model.solids and model.solid_force_correction
+    if corrected:  # the solid pairs of one material take their pressure force with the corrected gradient
+        corr = mask & (same & own(inp.solid)[:, None] if model.interfaces else True)
+        coef = jnp.where(corr, 0.0, coef)
     diffusion = model.density_diffusion
     if model.artificial_viscosity or diffusion:
         cbar = 0.5 * (own(inp.c)[:, None] + g(inp.c))  # mean sound speed of the pair
@@ -162,11 +186,18 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
             ri, rj = own(inp.R), g(inp.R)
             fn = (model.kernel_fn.w(pairs.r2, h) / model.kernel_fn.w(jnp.asarray(model.dx**2, pairs.r2.dtype), h))
             fn = safe_pow(fn, inp.as_exponent)  # zero, with zero gradients, beyond the support
-            txx = txx + (ri[:, 0][:, None] + rj[..., 0]) * fn
-            tyy = tyy + (ri[:, 1][:, None] + rj[..., 1]) * fn
-            txy = txy + (ri[:, 2][:, None] + sxy * rj[..., 2]) * fn
-        fx = mj * (txx * gx + txy * gy)
-        fy = mj * (txy * gx + tyy * gy)
+            rxx = (ri[:, 0][:, None] + rj[..., 0]) * fn
+            ryy = (ri[:, 1][:, None] + rj[..., 1]) * fn
+            rxy = (ri[:, 2][:, None] + sxy * rj[..., 2]) * fn
+            txx, tyy, txy = txx + rxx, tyy + ryy, txy + rxy
+        if corrected:
+            fx, fy = corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy)
+            if model.artificial_stress:  # with the plain gradient
+                fx, fy = fx + rxx * gx + rxy * gy, fy + rxy * gx + ryy * gy
+            fx, fy = mj * fx, mj * fy
+        else:
+            fx = mj * (txx * gx + txy * gy)
+            fy = mj * (txy * gx + tyy * gy)
         dvx = dvx + jnp.sum(fx, axis=1)
         dvy = dvy + jnp.sum(fy, axis=1)
         de = de - 0.5 * jnp.sum(du * fx + dw * fy, axis=1)
@@ -193,7 +224,7 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
             vol = jnp.where(same, vol, 0.0)
         grad = (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
                 jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1))
-        if model.gradient_correction:
+        if model.gradient_correction and not corrected:  # (corrected: M^-1 from the pre-pass)
             moment = (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
                       jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
     return PairSums(dvx=dvx, dvy=dvy, drho=drho, de=de, grad=grad, moment=moment)

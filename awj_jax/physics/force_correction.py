@@ -1,0 +1,46 @@
+"""Moments of the Bonet & Lok (1999) corrected kernel gradient: the pre-pass of numerics.solid_force_correction.
+
+For a solid particle i and the partners j of its own material (mirror images included, areas
+V_j = m_j / eta_j as in the velocity gradient):
+
+    M_i[a, b] = sum_j V_j (x_j - x_i)_a (grad_i W_ij)_b,        (2, 2)
+
+and the corrected gradient is B_i grad_i W_ij with B_i = M_i^-T, so that
+sum_j V_j (f_j - f_i) B_i grad_i W_ij is exact for any linear f. The stress force between solid
+particles of one material, (sigma_i B_i + sigma_j B_j) . grad_i W_ij / (eta rho) (physics/pair_terms.py,
+``corrected_stress_force``), stays antisymmetric in (i, j) and is the exact work conjugate of the
+corrected velocity gradient. M must be known before the force pass, hence a pass of its own over the rows.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from awj_jax.physics import gradients
+from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.pair_terms import pair_mask
+from awj_jax.physics.pairs import map_rows
+
+
+def inverse_moments(model, inp, parts, idx, pairs_of):
+    """M_i^-1 (N, 2, 2) (module docstring); the identity on rows with a degenerate M
+    (:func:`~awj_jax.physics.gradients.inverse_moment`) and on non-solid rows."""
+    def block(idx_b, rows):
+        return with_mirrors(model, parts.x, pairs_of(idx_b, rows), rows, pairs_of,
+                            lambda pr, refl: moment_terms(model, inp, pr))
+
+    minv = gradients.inverse_moment(*map_rows(model.row_block, block, idx), parts.rho.dtype)
+    solid = model.kinds.is_solid(parts.mat) & parts.moving
+    return jnp.where(solid[:, None, None], minv, jnp.eye(2, dtype=minv.dtype))
+
+
+def moment_terms(model, inp, pairs):
+    """Row sums (mxx, mxy, myx, myy), each (B,), of M over the pairs of one material (pairs may be
+    mirrored: their dx, dy are)."""
+    g, own = pairs.gather, pairs.own
+    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
+            jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
