@@ -280,6 +280,49 @@ def pareto(points: list[dict], key: str = "error") -> list[str]:
     return front
 
 
+BUDGETS = (0.1, 0.03, 0.01, 0.003, 0.001)  # error budgets of the "pick this setting" table
+
+
+def picks(points: list[dict], budgets=BUDGETS) -> list[dict]:
+    """For each error budget, the point of least stepping time whose error is within it (None: none is)."""
+    ok = [p for p in points if "failed" not in p]
+    rows = []
+    for budget in budgets:
+        within = [p for p in ok if p["error"] <= budget]
+        best = min(within, key=lambda p: p["stepping_s"]) if within else None
+        rows.append({"budget": budget, "label": best and best["label"], "error": best and best["error"],
+                     "stepping_s": best and best["stepping_s"], "particles": best and best["particles"]})
+    return rows
+
+
+def markdown(report: dict) -> str:
+    """The docs' tables: the measured points of each case, and the setting to pick for an error budget."""
+    lines = []
+    for case, r in report["cases"].items():
+        lines += [f"**{case}** ({r['description']}; reference: {r['reference_source']})", "",
+                  "| setting | particles | steps | stepping [s] | process [s] | M particle-steps/s | error |",
+                  "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+        for p in r["points"]:
+            if "failed" in p:
+                lines.append(f"| {p['label']} | failed | | | | | |")
+                continue
+            err = f"{100 * p['error']:.3g} %"
+            if "errors" in p:
+                err = f"length {100 * p['errors']['length_mm']:.3g} %, face {100 * p['errors']['diameter_mm']:.3g} %"
+            lines.append(f"| {p['label']} | {p['particles']} | {p['steps']} | {p['stepping_s']:.3g} | "
+                         f"{p['process_s']:.0f} | {p['particle_steps_per_s'] / 1e6:.3g} | {err} |")
+        lines.append("")
+    lines += ["| case | error budget | pick | its error | stepping [s] |", "| --- | ---: | --- | ---: | ---: |"]
+    for case, r in report["cases"].items():
+        for row in r["pick_for_error_budget"]:
+            if row["label"] is None:
+                lines.append(f"| {case} | {100 * row['budget']:g} % | none measured | | |")
+            else:
+                lines.append(f"| {case} | {100 * row['budget']:g} % | {row['label']} | {100 * row['error']:.3g} % | "
+                             f"{row['stepping_s']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
 def _run_child(args: list[str]) -> dict:
     t0 = time.perf_counter()
     out = child_point(__file__, args)
@@ -287,7 +330,8 @@ def _run_child(args: list[str]) -> dict:
     return out
 
 
-def measure_case(case: str, quick: bool, log=print) -> dict:
+def measure_case(case: str, quick: bool, log=print, save=None) -> dict:
+    """The points and the reference run of one case; ``save(result so far)`` after each point."""
     points_spec, ref_spec = SWEEPS[case]["quick" if quick else "full"]
     q = ["--quick"] if quick else []
     result = {"description": DESCRIPTIONS[case][0], "reference_source": DESCRIPTIONS[case][1]}
@@ -318,11 +362,13 @@ def measure_case(case: str, quick: bool, log=print) -> dict:
                 p["reference"] = reference_run["measured"]
             p["error"] = rel_error(p["measured"], p["reference"])
         points.append(p)
+        if save is not None:
+            save({**result, "points": points, "reference_run": reference_run, "partial": True})
         log(f"  {case} {p['label']:24s} {p['particles']:6d} particles {p['steps']:6d} steps  stepping "
             f"{p['stepping_s']:7.2f} s (process {p['process_s']:5.1f} s)  {p['particle_steps_per_s'] / 1e6:6.3f} "
             f"M particle-steps/s  error {p['error']:.3e}", flush=True)
     ok = [p for p in points if "failed" not in p]
-    result.update(points=points, reference_run=reference_run, pareto=pareto(ok))
+    result.update(points=points, reference_run=reference_run, pareto=pareto(ok), pick_for_error_budget=picks(ok))
     if case == "taylor-bar":
         result["pareto_diameter"] = pareto([{**p, "d": p["errors"]["diameter_mm"]} for p in ok], "d")
     return result
@@ -437,6 +483,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=RESULTS / "speed_vs_error.json")
     ap.add_argument("--merge", nargs="+", type=Path, help="combine result files of --cases runs made side by side "
                     "into --out (and draw its figures)")
+    ap.add_argument("--markdown", action="store_true", help="print the tables of an existing --out and exit")
     ap.add_argument("--point", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--fem", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -446,21 +493,15 @@ def main(argv=None) -> int:
     if args.fem:
         print(json.dumps(fem_point(args.fem)))
         return 0
+    if args.markdown:
+        print(markdown(json.loads(args.out.read_text())), end="")
+        return 0
     if args.merge:
         return merge(args.merge, args.out, args.note)
     t0 = time.perf_counter()
-    load_start = load_average()
-    machine = machine_info()
     cases = {}
-    for case in args.cases:
-        print(f"{case}:", flush=True)
-        cases[case] = measure_case(case, args.quick)
-        if case == "taylor-green":
-            cases[case]["peers"] = peers_taylor_green(1.0 if args.quick else TG_T_END)
-        if case == "taylor-bar":
-            cases[case]["peers"] = peers_taylor_bar()
     report = {"benchmark": "speed_vs_error", "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "note": args.note,
-              "quick": args.quick, "machine": machine, "load_average_at_start": load_start,
+              "quick": args.quick, "machine": machine_info(), "load_average_at_start": load_average(),
               "reproduce": "python benchmarks/speed_vs_error.py" + (" --quick" if args.quick else "")
               + (" --cases " + " ".join(args.cases) if list(args.cases) != list(CASES) else ""),
               "time_definitions": {
@@ -470,10 +511,27 @@ def main(argv=None) -> int:
                   "process_s": "the point's whole fresh process: start, imports, build, compile, run, measure",
                   "particle_steps_per_s": "particles x steps / stepping_s"},
               "error_definition": "|measured / reference - 1|", "cases": cases}
-    report["load_average_at_end"] = load_average()
-    report["wall_s_total"] = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
+
+    def save(partial: bool) -> None:
+        report.update(partial=partial, load_average_at_end=load_average(), wall_s_total=time.perf_counter() - t0)
+        args.out.write_text(json.dumps(report, indent=2) + "\n")
+
+    for case in args.cases:
+        print(f"{case}:", flush=True)
+
+        def save_case(result, case=case):
+            cases[case] = result
+            save(True)
+
+        cases[case] = measure_case(case, args.quick, save=save_case)
+        if case == "taylor-green":
+            cases[case]["peers"] = peers_taylor_green(1.0 if args.quick else TG_T_END)
+        if case == "taylor-bar":
+            cases[case]["peers"] = peers_taylor_bar()
+        save(True)
+    save(False)
+    machine = report["machine"]
     for case, result in cases.items():
         figure(case, result, args.out.with_name(f"{args.out.stem}_{case}.png"), machine)
     print(f"wrote {args.out} ({report['wall_s_total']:.0f} s)")
@@ -485,13 +543,19 @@ def merge(paths: list[Path], out: Path, note: str) -> int:
     together; each run's machine, load averages, wall time and command kept under ``parts``."""
     parts = [json.loads(p.read_text()) for p in paths]
     cases = {case: r for part in parts for case, r in part["cases"].items()}
-    keep = ("created", "note", "load_average_at_start", "load_average_at_end", "wall_s_total", "reproduce")
+    for case, r in cases.items():  # a case cut short (partial) has neither front nor budget table yet
+        ok = [p for p in r["points"] if "failed" not in p]
+        r.update(pareto=pareto(ok), pick_for_error_budget=picks(ok))
+        if case == "taylor-bar":
+            r["pareto_diameter"] = pareto([{**p, "d": p["errors"]["diameter_mm"]} for p in ok], "d")
+    keep = ("created", "note", "load_average_at_start", "load_average_at_end", "wall_s_total", "reproduce",
+            "partial")
     report = {**{k: v for k, v in parts[0].items() if k not in ("cases",)}, "note": note or parts[0]["note"],
               "reproduce": "python benchmarks/speed_vs_error.py",
               "load_average_at_start": parts[0]["load_average_at_start"],
               "load_average_at_end": parts[-1]["load_average_at_end"],
               "wall_s_total": max(p["wall_s_total"] for p in parts),
-              "parts": [{k: p[k] for k in keep} | {"cases": list(p["cases"])} for p in parts], "cases": cases}
+              "parts": [{k: p.get(k) for k in keep} | {"cases": list(p["cases"])} for p in parts], "cases": cases}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")
     for case, result in cases.items():
