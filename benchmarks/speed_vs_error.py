@@ -238,6 +238,7 @@ MEASURE = {"water-hammer": _water_hammer, "taylor-green": _taylor_green, "taylor
 def point(case: str, setting: dict, quick: bool) -> dict:
     """One setting of one case, measured in this (fresh) process."""
     t0 = time.perf_counter()
+    load_before = load_average()
     clock = _instrument()
     out = MEASURE[case](setting, quick)
     stepping = clock["run_s"] - clock["compile_in_run_s"]
@@ -246,7 +247,8 @@ def point(case: str, setting: dict, quick: bool) -> dict:
             "compile_s": clock["compile_s"], "compile_in_run_s": clock["compile_in_run_s"],
             "particle_steps_per_s": clock["particles"] * clock["steps"] / stepping,
             "runner_calls": clock["runs"], "reallocations": clock["reallocations"],
-            "child_s": time.perf_counter() - t0}
+            "child_s": time.perf_counter() - t0, "load_average_before": load_before,
+            "load_average_after": load_average()}
 
 
 def fem_point(nr: int) -> dict:
@@ -284,13 +286,21 @@ BUDGETS = (0.1, 0.03, 0.01, 0.003, 0.001)  # error budgets of the "pick this set
 
 
 def picks(points: list[dict], budgets=BUDGETS) -> list[dict]:
-    """For each error budget, the point of least stepping time whose error is within it (None: none is)."""
+    """For each error budget, the point of least work (particles x steps; float32 before float64 within 5 %
+    of the least work) whose error is within it (label None: none is). Work, not wall time: on the shared machine the
+    load moves a point's wall time by up to 2x (a float64 point can come out faster than float32 at the same
+    dx), while on an idle one float64 costs 1.2-1.8x float32 per particle-step (results/throughput.json)."""
     ok = [p for p in points if "failed" not in p]
     rows = []
     for budget in budgets:
         within = [p for p in ok if p["error"] <= budget]
-        best = min(within, key=lambda p: p["stepping_s"]) if within else None
+        best = None
+        if within:
+            least = min(p["particles"] * p["steps"] for p in within)
+            near = [p for p in within if p["particles"] * p["steps"] <= 1.05 * least]
+            best = min(near, key=lambda p: (p["setting"]["precision"] != "float32", p["particles"] * p["steps"]))
         rows.append({"budget": budget, "label": best and best["label"], "error": best and best["error"],
+                     "particle_steps": best and best["particles"] * best["steps"],
                      "stepping_s": best and best["stepping_s"], "particles": best and best["particles"]})
     return rows
 
@@ -312,14 +322,15 @@ def markdown(report: dict) -> str:
             lines.append(f"| {p['label']} | {p['particles']} | {p['steps']} | {p['stepping_s']:.3g} | "
                          f"{p['process_s']:.0f} | {p['particle_steps_per_s'] / 1e6:.3g} | {err} |")
         lines.append("")
-    lines += ["| case | error budget | pick | its error | stepping [s] |", "| --- | ---: | --- | ---: | ---: |"]
+    lines += ["| case | error budget | pick (least particle-steps) | its error | particle-steps | stepping [s] |",
+              "| --- | ---: | --- | ---: | ---: | ---: |"]
     for case, r in report["cases"].items():
         for row in r["pick_for_error_budget"]:
             if row["label"] is None:
-                lines.append(f"| {case} | {100 * row['budget']:g} % | none measured | | |")
+                lines.append(f"| {case} | {100 * row['budget']:g} % | none measured | | | |")
             else:
                 lines.append(f"| {case} | {100 * row['budget']:g} % | {row['label']} | {100 * row['error']:.3g} % | "
-                             f"{row['stepping_s']:.3g} |")
+                             f"{row['particle_steps']:.3g} | {row['stepping_s']:.3g} |")
     return "\n".join(lines) + "\n"
 
 
@@ -468,8 +479,12 @@ def figure(case: str, result: dict, path: Path, machine: dict) -> None:
         ax.set_ylabel(f"relative error of {name}" if case == "taylor-bar" else "relative error")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
+    loads = [v[0] for p in ok for v in (p.get("load_average_before"), p.get("load_average_after")) if v]
+    if not loads and result.get("load_average_run"):
+        loads = [v[0] for v in result["load_average_run"]]
+    load = f", load average {min(loads):.1f}-{max(loads):.1f} during the points" if loads else ""
     fig.suptitle(f"{case}: {result['description']}\nreference: {result['reference_source']}\n"
-                 f"{machine['cpu']}, {machine['cores']} cores, {machine['backend']}", fontsize=8)
+                 f"{machine['cpu']}, {machine['cores']} cores, {machine['backend']}{load}", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -543,6 +558,9 @@ def merge(paths: list[Path], out: Path, note: str) -> int:
     together; each run's machine, load averages, wall time and command kept under ``parts``."""
     parts = [json.loads(p.read_text()) for p in paths]
     cases = {case: r for part in parts for case, r in part["cases"].items()}
+    for part in parts:
+        for r in part["cases"].values():
+            r["load_average_run"] = [part["load_average_at_start"], part["load_average_at_end"]]
     for case, r in cases.items():  # a case cut short (partial) has neither front nor budget table yet
         ok = [p for p in r["points"] if "failed" not in p]
         r.update(pareto=pareto(ok), pick_for_error_budget=picks(ok))
