@@ -41,6 +41,23 @@ def test_pareto_front_and_labels():
     assert mod.rel_error(0.0, 0.0) == math.inf
 
 
+def test_pick_for_error_budget_is_the_least_work_within_it():
+    mod = _module()
+
+    def pt(label, precision, particles, steps, error):
+        return {"label": label, "setting": {"precision": precision}, "particles": particles, "steps": steps,
+                "stepping_s": 1.0, "error": error}
+
+    pts = [pt("coarse f64", "float64", 100, 100, 0.05), pt("coarse f32", "float32", 100, 102, 0.06),
+           pt("mid", "float32", 400, 200, 0.02), pt("fine", "float32", 1600, 400, 0.004),
+           {"label": "broken", "setting": {"precision": "float32"}, "failed": "exit 1"}]
+    rows = {r["budget"]: r for r in mod.picks(pts, budgets=(0.1, 0.055, 0.03, 0.005, 0.001))}
+    assert rows[0.1]["label"] == "coarse f32"  # within 5 % of the least work: float32 first
+    assert rows[0.055]["label"] == "coarse f64" and rows[0.055]["particle_steps"] == 10_000
+    assert rows[0.03]["label"] == "mid" and rows[0.005]["label"] == "fine"
+    assert rows[0.001]["label"] is None
+
+
 def test_peers_read_from_saved_results():
     mod = _module()
     peers = json.loads((BENCHMARKS / "results" / "peers.json").read_text())
