@@ -228,7 +228,7 @@ def _cutting(setting: dict, quick: bool) -> dict:
     res = prep.run(state, nbrs)
     kerf, *_ = snapshot_kerf(snapshot_fields(res.state, prep.built.origin), solid, edges, surface0, dx, 0.5 * dx)
     return {"measured": kerf.depth, "units": "m", "top_width_m": kerf.top_width, "removed_area_m2": kerf.removed_area,
-            "t_end": float(res.state.time), "failed": res.n_failed}
+            "t_end": float(res.state.time), "failed_particles": res.n_failed}
 
 
 MEASURE = {"water-hammer": _water_hammer, "taylor-green": _taylor_green, "taylor-bar": _taylor_bar,
@@ -480,8 +480,7 @@ def figure(case: str, result: dict, path: Path, machine: dict) -> None:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     loads = [v[0] for p in ok for v in (p.get("load_average_before"), p.get("load_average_after")) if v]
-    if not loads and result.get("load_average_run"):
-        loads = [v[0] for v in result["load_average_run"]]
+    loads += [v[0] for v in result.get("load_average_run", [])]  # (points measured before loads were recorded)
     load = f", load average {min(loads):.1f}-{max(loads):.1f} during the points" if loads else ""
     fig.suptitle(f"{case}: {result['description']}\nreference: {result['reference_source']}\n"
                  f"{machine['cpu']}, {machine['cores']} cores, {machine['backend']}{load}", fontsize=8)
