@@ -47,6 +47,9 @@ class DomainSpec:
                                    "axisymmetric (the axis), off otherwise")
     symmetry_y: bool = spec(False, doc="mirror (symmetry) plane at y = lower[1], e.g. a frictionless rigid "
                             "anvil")
+    anvil_y: bool = spec(False, doc="the symmetry_y plane is a one-sided anvil: across it a solid carries its "
+                         "stress less the tensile principal part (it pushes, never pulls), and no artificial "
+                         "stress; off: a true symmetry plane that holds tension")
 
     def validate(self):
         for axis in range(2):
@@ -66,6 +69,8 @@ class DomainSpec:
             raise ConfigError("domain.symmetry_x and domain.periodic_x exclude each other")
         if self.symmetry_y and self.periodic_y:
             raise ConfigError("domain.symmetry_y and domain.periodic_y exclude each other")
+        if self.anvil_y and not self.symmetry_y:
+            raise ConfigError("domain.anvil_y = true needs domain.symmetry_y = true (the anvil is that plane)")
 
     @property
     def mirror_x(self) -> bool:

@@ -140,6 +140,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         axisymmetric=scene.domain.geometry == "axisymmetric",
         mirror_x=scene.domain.mirror_x,
         mirror_y=scene.domain.symmetry_y,
+        tension_free_mirror_y=scene.domain.anvil_y,
         clamps=has_clamps,
         rigid=bool(scene.grains),
         contact=contact,

@@ -34,6 +34,10 @@ PNG of the end state coloured by speed with the v_cm histories (``--plot``).
 
     python benchmarks/taylor_rest.py                      # R0/dx = 6, default numerics, FEM nr = 6
     python benchmarks/taylor_rest.py --ratios 6 15 --variants default diffusion
+    python benchmarks/taylor_rest.py --variants default anvil   # the one-sided anvil (domain.anvil_y)
+
+Variants: ``default``; ``diffusion`` (density diffusion 0.1); ``anvil``: the anvil plane carries no
+tension (``domain.anvil_y = true``, physics/pair_terms.py), so the bar may leave it like the FEM bar.
 """
 
 from __future__ import annotations
@@ -50,7 +54,8 @@ from machine import machine_info
 RESULTS = Path(__file__).resolve().parent / "results"
 CASE = "taylor-bar-cu-146"
 RECORD_STEPS = 10  # steps per recorded chunk
-VARIANTS = {"default": [], "diffusion": ["numerics.density_diffusion=0.1"]}
+VARIANTS = {"default": [], "diffusion": ["numerics.density_diffusion=0.1"],
+            "anvil": ["domain.anvil_y=true"]}  # the one-sided (tension-free) anvil plane
 
 
 def load_average():

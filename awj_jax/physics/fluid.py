@@ -170,12 +170,15 @@ def _inputs(model, params, parts, v_visc, keep=None, fluid=None) -> PairInputs:
         As = S[:, :3] / (eta * parts.rho)[:, None]
         solids = {"S": S, "As": As}
         solid = model.kinds.is_solid(parts.mat)
-        if model.interfaces or model.artificial_stress:
+        tension_free = model.interfaces or model.tension_free_mirror_y
+        if tension_free or model.artificial_stress:
             tension = solid_lib.tensile_part(parts.p, S, parts.rho, solid)  # computed once for both uses
+        if tension_free:
+            # Contact stress between different materials, and across a one-sided anvil: sigma minus its
+            # tensile principal part (a contact carries no tension).
+            solids.update(As_c=As - tension * (parts.rho / eta)[:, None])
         if model.interfaces:
-            # Contact stress between different materials: sigma minus its tensile principal part (a contact
-            # carries no tension).
-            solids.update(As_c=As - tension * (parts.rho / eta)[:, None], solid=solid)
+            solids.update(solid=solid)
         if model.artificial_stress:
             # Monaghan's artificial stress R = -eps (tensile part) / rho^2 (none on failed particles)
             R = jnp.where(parts.solid.failed[:, None], 0.0, -num.artificial_stress * tension)

@@ -45,6 +45,23 @@ round-off, and the energy terms are the exact work of the pair forces, so
 kinetic + internal energy is conserved up to the time-integration error.
 Elastic strain energy and plastic work both sit in e.
 
+One-sided anvil (``model.tension_free_mirror_y``, scene key ``domain.anvil_y``): a mirror plane at y = 0
+holds tension (a ghost pair pulls as hard as it pushes), a real anvil does not. Across that plane only
+(the images with sy < 0, the doubly mirrored one included; the axis mirror x = 0 of r-z stays a true
+symmetry) both partners of a solid pair enter with sigma minus its tensile principal part T
+(``As_c``, as across a material interface), so the pair stress is the compressive part sigma - T and
+the plane pushes, never pulls. T is taken of the whole sigma = -p I + S, so the pressure is treated
+with it: a particle in hydrostatic tension (p < 0, S = 0) has sigma - T = 0 and feels nothing from
+the plane, one in compression (every principal stress <= 0) has T = 0 and the pair is the symmetry
+pair to the bit. The pressure coefficient (``Ap``, with the corrected gradient under
+solid_force_correction) is untouched; the ``As_c`` part cancels its tensile share. Monaghan's
+artificial stress is dropped across the plane: it is a repulsion sized by the tension a pair carries,
+to stop that tension clumping particles, and a pair that carries none needs none (kept, it would push
+a bar in tension off the plane). Continuity, the velocity gradient and the artificial viscosity
+(repulsive on approach only) stay those of the symmetry pair, so a particle leaving the plane still
+sees its ghost recede while within 2h. Fluids have no tensile part (T = 0): the plane still holds
+their negative pressure.
+
 Wall partners (Adami et al. 2012) enter with their extrapolated pressure and
 density, zero velocity, and the no-slip velocity in the viscous term. The
 partners may be mirror images (physics/mirrors.py): refl = (sx, sy) gives
@@ -175,14 +192,19 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
 
     if model.solids:
         sxy = sx * sy  # the mirrored shear stress changes sign
+        # a one-sided anvil (module docstring): the ghosts across y = 0 carry tension-free stress
+        anvil = model.tension_free_mirror_y and sy < 0
+        artificial_stress = model.artificial_stress and not anvil
         ai, aj = own(inp.As)[:, None, :], g(inp.As)
-        if model.interfaces:
+        if anvil:
+            ai, aj = own(inp.As_c)[:, None, :], g(inp.As_c)
+        elif model.interfaces:
             ai = jnp.where(same[..., None], ai, own(inp.As_c)[:, None, :])
             aj = jnp.where(same[..., None], aj, g(inp.As_c))
         txx = ai[..., 0] * ci + aj[..., 0] * cj
         tyy = ai[..., 1] * ci + aj[..., 1] * cj
         txy = ai[..., 2] * ci + sxy * aj[..., 2] * cj
-        if model.artificial_stress:
+        if artificial_stress:
             ri, rj = own(inp.R), g(inp.R)
             fn = (model.kernel_fn.w(pairs.r2, h) / model.kernel_fn.w(jnp.asarray(model.dx**2, pairs.r2.dtype), h))
             fn = safe_pow(fn, inp.as_exponent)  # zero, with zero gradients, beyond the support
@@ -192,7 +214,7 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
             txx, tyy, txy = txx + rxx, tyy + ryy, txy + rxy
         if corrected:
             fx, fy = corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy)
-            if model.artificial_stress:  # with the plain gradient
+            if artificial_stress:  # with the plain gradient
                 fx, fy = fx + rxx * gx + rxy * gy, fy + rxy * gx + ryy * gy
             fx, fy = mj * fx, mj * fy
         else:
