@@ -12,7 +12,9 @@ What is measured (all float64 from the float32 state):
 
 * ``history``: per record, KE / KE0, the bar's centre-of-mass velocity v_cm = sum m v / sum m and
   KE_cm / KE0 = M v_cm^2 / (2 KE0) (the rigid motion), the fastest particle in the lab frame and
-  relative to v_cm, the lowest particle's height, the length (highest particle + dx/2) and the face
+  relative to v_cm, the lowest particle's height, the length (highest particle + dx/2, the case's rule:
+  the height of the top above the anvil), the span (highest - lowest particle + dx: the length of a bar
+  that has left the anvil) and the face
   diameter by three rules: the case's (``y < y_min + dx/2``), the particles of the initial bottom row
   (the Lagrangian impact face) and ``y < dx`` (the first cell above the anvil plane).
 * ``anvil_force``: F_z = d(sum m v_z)/dt over 2 us windows [per unit bar mass, m/s^2]: the only external
@@ -55,7 +57,8 @@ RESULTS = Path(__file__).resolve().parent / "results"
 CASE = "taylor-bar-cu-146"
 RECORD_STEPS = 10  # steps per recorded chunk
 VARIANTS = {"default": [], "diffusion": ["numerics.density_diffusion=0.1"],
-            "anvil": ["domain.anvil_y=true"]}  # the one-sided (tension-free) anvil plane
+            "anvil": ["domain.anvil_y=true"],  # the one-sided (tension-free) anvil plane
+            "anvil-diffusion": ["domain.anvil_y=true", "numerics.density_diffusion=0.1"]}
 
 
 def load_average():
@@ -148,7 +151,7 @@ def faces(rec: dict, k: int) -> dict:
     row0 = rec["x"][0][:, 1] < dx
     lowest = x[:, 1] < x[:, 1].min() + 0.5 * dx
     first_cell = x[:, 1] < dx
-    return {f"face_{name}_mm": 2e3 * (x[sel, 0].max() + 0.5 * dx)
+    return {f"face_{name}_mm": 2e3 * (x[sel, 0].max() + 0.5 * dx) if sel.any() else None  # None: bar left y < dx
             for name, sel in (("case_rule", lowest), ("initial_bottom_row", row0), ("first_cell", first_cell))}
 
 
@@ -163,7 +166,8 @@ def history(rec: dict) -> list[dict]:
         rows.append({"t_us": 1e6 * rec["t"][k], "kinetic_left": 0.5 * (m * speed**2).sum() / ke0,
                      "v_cm_z": vcm[1], "kinetic_cm_left": 0.5 * M * vcm[1] ** 2 / ke0, "max_speed": speed.max(),
                      "max_speed_rel_cm": np.linalg.norm(v - vcm, axis=1).max(), "y_min_dx": x[:, 1].min() / rec["dx"],
-                     "length_mm": 1e3 * (x[:, 1].max() + 0.5 * rec["dx"]), **faces(rec, k)})
+                     "length_mm": 1e3 * (x[:, 1].max() + 0.5 * rec["dx"]),
+                     "span_mm": 1e3 * (x[:, 1].max() - x[:, 1].min() + rec["dx"]), **faces(rec, k)})
     return rows
 
 
@@ -252,6 +256,43 @@ def end_state(rec: dict, top: int) -> dict:
             "fastest": rows, "by_radius": bands}
 
 
+def first_time(rows: list[dict], key: str, above: float) -> float | None:
+    """The first t_us of ``rows`` from which rows[key] stays above ``above`` (None: never)."""
+    t = None
+    for r in rows:
+        if r[key] > above:
+            t = r["t_us"] if t is None else t
+        else:
+            t = None
+    return t
+
+
+def at(rows: list[dict], key: str, t_us: float) -> float:
+    """rows[key] interpolated at t_us."""
+    return float(np.interp(t_us, [r["t_us"] for r in rows], [r[key] for r in rows]))
+
+
+def summary(section: dict) -> dict:
+    """The rest-state numbers of one run: v_cm, length and span at the end of the compression (55 us), at 69 us (the
+    FEM bar's lift-off) and at t_end, the largest v_cm after 55 us, the lift-off time (the lowest particle stays
+    above 0.6 dx, its resting height being dx/2) and when it leaves the plane's reach (above h), the face at
+    t_end by the case's rule and the lowest anvil force after 55 us."""
+    h, t_end = section["history"], section["end_state"]["t_us"]
+    late = [r for r in h if r["t_us"] >= 55.0]
+    k_end = min(range(len(h)), key=lambda k: abs(h[k]["t_us"] - t_end))
+    forces = [r["force_per_mass"] for r in section["anvil_force"] if 55.0 <= r["t_us"]]
+    return {"v_cm_55us": at(h, "v_cm_z", 55.0), "v_cm_69us": at(h, "v_cm_z", 69.0),
+            "v_cm_t_end": section["end_state"]["v_cm"][1], "v_cm_max_after_55us": max(r["v_cm_z"] for r in late),
+            "length_55us_mm": at(h, "length_mm", 55.0), "span_55us_mm": at(h, "span_mm", 55.0),
+            "length_t_end_mm": h[k_end]["length_mm"], "length_last_mm": h[-1]["length_mm"],
+            "span_t_end_mm": h[k_end]["span_mm"],
+            "span_last_mm": h[-1]["span_mm"], "face_t_end_case_rule_mm": h[k_end]["face_case_rule_mm"],
+            "lift_off_us": first_time(h, "y_min_dx", 0.6),
+            "out_of_reach_us": first_time(h, "y_min_dx", 1.3),
+            "min_anvil_force_per_mass_after_55us": min(forces) if forces else None,
+            "max_speed_rel_cm_t_end": section["end_state"]["max_speed_rel_cm"]}
+
+
 def analyse(rec: dict, top: int) -> dict:
     e = rec["diag"]["kinetic"] + rec["diag"]["internal"]
     i_end = np.searchsorted(rec["diag"]["time"], rec["t_end"] * (1 - 1e-6))
@@ -299,7 +340,8 @@ def fem_history(nr: int, t_stop: float) -> dict:
 # ---------------------------------------------------------------------------------------------------------------
 
 
-def plot(rec: dict, section: dict, fem: dict | None, path: Path) -> None:
+def plot(rec: dict, section: dict, fem: dict | None, path: Path, others: list[dict] = ()) -> None:
+    """The first run's end state and v_cm histories, with the v_cm of the ``others`` runs (sections)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -320,6 +362,9 @@ def plot(rec: dict, section: dict, fem: dict | None, path: Path) -> None:
     h = section["history"]
     b.plot([r["t_us"] for r in h], [r["v_cm_z"] for r in h], label="SPH v_cm,z")
     b.plot([r["t_us"] for r in h], [r["max_speed_rel_cm"] for r in h], label="SPH max |v - v_cm|", lw=0.8)
+    for o in others:
+        b.plot([r["t_us"] for r in o["history"]], [r["v_cm_z"] for r in o["history"]],
+               label=f"SPH v_cm,z {o['variant']} R0/dx {o['r0_over_dx']:g}")
     if fem is not None:
         f = fem["history"]
         b.plot([r["t_us"] for r in f], [r["v_cm_z"] for r in f], "--", label="FEM v_cm,z")
@@ -352,20 +397,28 @@ def main(argv=None) -> int:
         for ratio in args.ratios:
             rec = record(ratio, VARIANTS[variant], 1e-6 * args.extra_us)
             section = {"variant": variant, "r0_over_dx": ratio, **analyse(rec, args.top)}
+            section["summary"] = summary(section)
             runs.append(section)
             if first is None:
                 first = (rec, section)
             es = section["end_state"]
             print(f"{variant} R0/dx {ratio:g}: {section['steps_to_t_end']} steps; t_end: v_cm {es['v_cm'][1]:.2f} m/s, "
                   f"max speed {es['max_speed']:.2f} (rel. v_cm {es['max_speed_rel_cm']:.2f}), noise rms "
-                  f"{es['mass_rms_velocity_noise']:.2f} m/s", flush=True)
+                  f"{es['mass_rms_velocity_noise']:.2f} m/s; energy error {section['energy_error_to_t_end']:.2e}; "
+                  f"{json.dumps(section['summary'], default=float)}", flush=True)
     fem = fem_history(args.fem_nr, float(first[0]["t"][-1])) if args.fem_nr > 0 else None
+    if fem is not None:
+        f = fem["history"]
+        fem["summary"] = {"lift_off_us": first_time(f, "lift_off_mm", 0.0), "v_cm_69us": at(f, "v_cm_z", 69.0),
+                          "v_cm_t_end": at(f, "v_cm_z", 80.0), "length_55us_mm": at(f, "length_mm", 55.0),
+                          "length_t_end_mm": at(f, "length_mm", 80.0), "face_t_end_mm": at(f, "face_mm", 80.0)}
+        print(f"FEM: {json.dumps(fem['summary'])}")
     report = {"machine": machine_info(), "note": args.note, "load_average_before": load0,
               "load_average_after": load_average(), "case": CASE, "record_steps": RECORD_STEPS,
               "variants": {k: VARIANTS[k] for k in args.variants}, "runs": runs, "fem": fem}
     Path(args.out).write_text(json.dumps(report, indent=1, default=float) + "\n")
     if args.plot:
-        plot(*first, fem, Path(args.plot))
+        plot(*first, fem, Path(args.plot), [r for r in runs if r is not first[1]])
     print(f"wrote {args.out}")
     return 0
 
