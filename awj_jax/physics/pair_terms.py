@@ -60,7 +60,9 @@ to stop that tension clumping particles, and a pair that carries none needs none
 a bar in tension off the plane). Continuity, the velocity gradient and the artificial viscosity
 (repulsive on approach only) stay those of the symmetry pair, so a particle leaving the plane still
 sees its ghost recede while within 2h. Fluids have no tensile part (T = 0): the plane still holds
-their negative pressure.
+their negative pressure. Measured on the Taylor bars (docs/physics.md, Symmetry planes): alone it
+rectifies the particle-scale pressure noise of the foot and pumps the bar up; with density diffusion
+the bar lifts off and keeps its length as on the finite-element anvil.
 
 Wall partners (Adami et al. 2012) enter with their extrapolated pressure and
 density, zero velocity, and the no-slip velocity in the viscous term. The
