@@ -62,7 +62,7 @@ a bar in tension off the plane). Continuity, the velocity gradient and the artif
 sees its ghost recede while within 2h. Fluids have no tensile part (T = 0): the plane still holds
 their negative pressure. Measured on the Taylor bars (docs/physics.md, Symmetry planes): alone it
 rectifies the particle-scale pressure noise of the foot and pumps the bar up; with density diffusion
-the bar lifts off and keeps its length as on the finite-element anvil.
+the bar lifts off near the finite-element bar's time and speed.
 
 Wall partners (Adami et al. 2012) enter with their extrapolated pressure and
 density, zero velocity, and the no-slip velocity in the viscous term. The
