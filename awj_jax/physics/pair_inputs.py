@@ -49,7 +49,8 @@ class PairInputs:
       inv_r    1 / r [1/m] (axisymmetric)
       S        (N, 4) deviatoric stress carried, damage weight applied [Pa] (solids)
       As       (N, 3) in-plane S_xx, S_yy, S_xy over (eta rho) (solids)
-      As_c     (N, 3) As less the tensile principal part, for pairs across an interface (solids and interfaces)
+      As_c     (N, 3) As less the tensile principal part, for pairs across an interface and, with
+               domain.anvil_y, across the anvil plane (solids with interfaces or anvil_y)
       solid    (N,) bool, material has a deviatoric stress (solids and interfaces)
       Bc       (N, 4) corrected-gradient matrix B_i = M_i^-T as (B_xx, B_xy, B_yx, B_yy): the solid force
                between particles of one material uses B_i grad_i W_ij (solid_force_correction)
