@@ -41,6 +41,4 @@ def moment_terms(model, inp, pairs):
     vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
     if model.interfaces:
         vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
-    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
-    return (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
-            jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
+    return gradients.moment_sums(vol, pairs)

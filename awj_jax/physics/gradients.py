@@ -38,6 +38,16 @@ def _block_gradient(parts, pairs, corrected: bool):
     return apply_correction(grad, mxx, mxy, myx, myy)
 
 
+def moment_sums(vol, pairs):
+    """(mxx, mxy, myx, myy), each (B,): the correction moments M[a, b] = sum_j V_j (x_j - x_i)_a grad_i W_ij,b
+    of one block's pairs, with the areas ``vol`` (B, K) (zero on the pairs that do not count; the pairs may be
+    mirror images: their dx, dy are). The one sum that the pair pass (``gradient_correction``) and the
+    corrected force's pre-pass (physics/force_correction.py) share."""
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
+            jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
+
+
 def apply_correction(grad, mxx, mxy, myx, myy):
     """L M^-1 for gradients grad (B, 2, 2) and the moment sums M = sum_j V_j (x_j - x_i) (x) grad_i W_ij,
     given by components (B,) each; rows with a degenerate M (isolated particle) stay uncorrected."""

@@ -74,6 +74,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from awj_jax.physics import gradients
 from awj_jax.physics.pair_inputs import PairInputs, PairSums
 from awj_jax.safe_math import safe_pow
 
@@ -249,6 +250,5 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
         grad = (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
                 jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1))
         if model.gradient_correction and not corrected:  # (corrected: M^-1 from the pre-pass)
-            moment = (jnp.sum(-vol * pairs.dx * gx, axis=1), jnp.sum(-vol * pairs.dx * gy, axis=1),
-                      jnp.sum(-vol * pairs.dy * gx, axis=1), jnp.sum(-vol * pairs.dy * gy, axis=1))
+            moment = gradients.moment_sums(vol, pairs)
     return PairSums(dvx=dvx, dvy=dvy, drho=drho, de=de, grad=grad, moment=moment)
