@@ -1,7 +1,8 @@
 """Where one step's time goes: the step broken into its phases, for a scene at steady state.
 
-Each phase is its own jit-compiled function of the warm state (two chunks of the scene already run, so the
-neighbour list has settled), timed as the least of ``--repeats`` calls after a warm-up call:
+Each phase is its own jit-compiled function of the warm state (two chunks of the scene run, then more until a
+whole chunk runs without the list growing: a list that overflows inside the timed steps is truncated, and its
+step is not the runner's), timed as the least of ``--repeats`` calls after a warm-up call:
 
 * ``step``: one full step as the runner takes it (``rollout.advance``: the step, the t_end guard and the
   per-step diagnostics), per step over a chunk; ``step_no_diagnostics``: the same scan without them;
@@ -55,8 +56,10 @@ from machine import machine_info
 from timing import child_point
 
 RESULTS = Path(__file__).resolve().parent / "results"
-TOGGLES = ("contact", "artificial_stress", "interfaces", "av_balsara", "artificial_viscosity", "density_diffusion",
-           "shifting", "viscosity", "gradient_correction")
+# static Model fields that switch one term of the right-hand side off (``interfaces`` is not one: it follows from
+# the material kinds, so it is reported in ``compiled`` but cannot be toggled alone)
+TOGGLES = ("contact", "artificial_stress", "av_balsara", "artificial_viscosity", "density_diffusion",
+           "shifting", "viscosity", "gradient_correction", "solid_force_correction")
 
 
 def timed(fn, *args, repeats: int, spread: list | None = None) -> float:
@@ -123,15 +126,22 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     state, nbrs = prep.start()
     t0 = time.perf_counter()
     warm = runner.run(state, nbrs, t_end=1.0, max_steps=2 * chunk)  # settle the list's capacity
-    warm_s = time.perf_counter() - t0
     state, nbrs = warm.state, warm.nbrs
+    for _ in range(8):  # until a whole chunk runs without growing the list (a grown list would be timed truncated)
+        before = runner.reallocations
+        warm = runner.run(state, nbrs, t_end=1.0, max_steps=chunk)
+        state, nbrs = warm.state, warm.nbrs
+        if runner.reallocations == before:
+            break
+    warm_s = time.perf_counter() - t0
     n = int(state.particles.n)
     k = int(nbrs.idx.shape[1])
     t_end = jnp.asarray(1.0, state.time.dtype)
     out = {"scene": name, "precision": scene.discretisation.precision, "particles": n, "neighbour_width": k,
            "cell_capacity": int(nbrs.cell_list_capacity or 0), "chunk_steps": chunk, "row_block": model.row_block,
            "warmup_s": warm_s, "compiled": {f: getattr(model, f) for f in TOGGLES + (
-               "solids", "plasticity", "failure", "rigid", "walls", "mirror_x", "mirror_y", "axisymmetric")}
+               "solids", "plasticity", "failure", "interfaces", "rigid", "walls", "mirror_x", "mirror_y",
+               "axisymmetric")}
            | {"inflow": model.inflow is not None}, "phases_ms": {}}
     ph = out["phases_ms"]
 
@@ -141,6 +151,8 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
 
     # -- the whole step ---------------------------------------------------------------------------------
     steps = max(10, chunk // 2)
+    if bool(advance(model, params, state, nbrs, steps, t_end)[1].did_buffer_overflow):
+        raise RuntimeError(f"{name}: the neighbour list overflows within the timed steps after the warm-up")
     record("step", clock(lambda s, nb: advance(model, params, s, nb, steps, t_end), state, nbrs,
                          repeats=max(3, repeats // 5)) / steps)
 
