@@ -163,7 +163,7 @@ def build_batch(scene: Scene, seeds) -> Batch:
     if len(set(nodes)) > 1:
         n += 1  # every member then ends with a padding particle: the node passes' filler row
     # no compacted radial return: under vmap its branch on the count of yielding rows would run both paths
-    model = dataclasses.replace(built[0].model, parking=n, n_nodes=max(nodes), plastic_rows=0)
+    model = dataclasses.replace(built[0].model, parking=n, n_nodes=max(nodes), plastic_rows=())
     parts = stack([pad_particles(b.particles, n) for b in built])
     bodies = stack([b.bodies for b in built]) if built[0].bodies is not None else None
     return Batch(scene=scene, seeds=seeds, built=built, n=n, model=model, params=built[0].params,

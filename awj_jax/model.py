@@ -160,8 +160,9 @@ class Model:
     n_nodes        number of rigid-node particles (static: the node passes run over their rows only)
     node_acceleration  the grains' acceleration enters their nodes' extrapolated pressure
     inflow         :class:`Inlet` of a jet fed through the box's upper edge, or None (nothing is compiled for it)
-    plastic_rows   rows of the compacted radial return (physics/solid.end_of_step): when at most this many
-                   particles are at or near yield, the return runs over them only (0: always over all rows)
+    plastic_rows   row counts (ascending) of the compacted radial return (physics/solid.end_of_step): the
+                   return runs over the rows at or near yield only, gathered into the smallest of these
+                   buffers that holds them, and over all rows when none does (): always over all rows)
     """
 
     domain: Domain
@@ -199,7 +200,7 @@ class Model:
     n_nodes: int = 0
     node_acceleration: bool = False
     inflow: Inlet | None = None
-    plastic_rows: int = 0
+    plastic_rows: tuple[int, ...] = ()
 
     @property
     def solids(self) -> bool:

@@ -155,15 +155,18 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
 
 
 PLASTIC_ROWS_MIN = 512  # below this many plastic particles the radial return runs over all rows
+PLASTIC_ROWS_FRACTIONS = (8, 2)  # the compacted return's buffers: an eighth and a half of the plastic particles
 
 
-def plastic_rows(n_plastic: int) -> int:
-    """Rows of the compacted radial return for a scene with ``n_plastic`` Johnson-Cook particles: an eighth of
-    them (rounded up to 64), or 0 (no compaction) for fewer than PLASTIC_ROWS_MIN. A cut has a few percent of
-    its target at yield at a time; a Taylor bar at impact has all of it and runs the full return then."""
+def plastic_rows(n_plastic: int) -> tuple[int, ...]:
+    """Buffer sizes of the compacted radial return for a scene with ``n_plastic`` Johnson-Cook particles: an
+    eighth and a half of them (each rounded up to 64), or () (no compaction) for fewer than PLASTIC_ROWS_MIN.
+    A cut has a few percent of its target at yield at a time before the impact spreads, and 20-35 % after it
+    (the ``cutting`` scene: 0-830 of its 2430 target particles); a Taylor bar at impact has all of it and runs
+    the full return then."""
     if n_plastic < PLASTIC_ROWS_MIN:
-        return 0
-    return 64 * -(-n_plastic // (8 * 64))
+        return ()
+    return tuple(64 * -(-n_plastic // (f * 64)) for f in PLASTIC_ROWS_FRACTIONS)
 
 
 def build_params(scene: Scene, table: MaterialTable, contact_stiffness: float = 0.0) -> Params:

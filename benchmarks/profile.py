@@ -30,7 +30,7 @@ refined to ``--tg`` (default 40k) particles; ``cutting-long`` (the fed cut) on r
 
     python benchmarks/profile.py [--scenes cutting taylor-green] [--repeats 20] [--tg 40000]
     python benchmarks/profile.py --quick          # few repeats, a 5k Taylor-Green (smoke test)
-    python benchmarks/profile.py --lever plastic_rows=0 --scenes cutting --out results/lever.json
+    python benchmarks/profile.py --lever 'plastic_rows=[]' --scenes cutting --out results/lever.json
     python benchmarks/profile.py --ab ../before . --scenes cutting --out results/ab.json   # two source trees
 
 ``--lever FIELD=VALUE ...`` times the step with the Model as built against the same Model with those static
@@ -302,6 +302,7 @@ def lever_point(scene_arg: str, changes: dict, steps: int, rounds: int, warm_chu
     w = prep.runner.run(state, nbrs, t_end=1.0, max_steps=warm_chunks * prep.runner.chunk_steps)
     state, nbrs = w.state, w.nbrs
     t_end = jnp.asarray(1.0, state.time.dtype)
+    changes = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}  # the Model is hashed
     models = {"as built": prep.built.model, "changed": dataclasses.replace(prep.built.model, **changes)}
     params = prep.built.params
     for m in models.values():  # compile; a chunk that overflows is not timed (the list is as the runner left it)
@@ -353,8 +354,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ab-rounds", type=int, default=2)
     ap.add_argument("--ab-warm", type=int, default=3, help="chunks run before the timed steps")
     ap.add_argument("--lever", nargs="+", metavar="FIELD=VALUE", help="instead of the profile: the step with the "
-                    "scene's Model as built against these static fields changed (e.g. plastic_rows=0), in one "
-                    "process, alternating")
+                    "scene's Model as built against these static fields changed (e.g. 'plastic_rows=[]'; a JSON "
+                    "list is a tuple), in one process, alternating")
     ap.add_argument("--point", nargs=3, help=argparse.SUPPRESS)
     ap.add_argument("--step-point", nargs=3, help=argparse.SUPPRESS)
     ap.add_argument("--lever-point", nargs=5, help=argparse.SUPPRESS)

@@ -110,18 +110,20 @@ def test_uniform_stress_across_water_tc4_interface_is_in_equilibrium(x64):
     assert a < 1e-9 * scale
 
 
-@pytest.mark.parametrize("rows,path", [(None, "compact"), (8, "full")])
+@pytest.mark.parametrize("rows,path", [(None, "compact"), ((8, 64), "compact"), ((8, 32), "full")])
 def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path):
     """end_of_step over the rows at or near yield only (Model.plastic_rows) gives what the return over every row
-    gives: the same S, eps_p, eps_dot_p, T, damage, failed, to round-off; with more candidates than rows it
-    takes the full return. A 24 x 24 TC4 box, 40 rows pushed 60 % past the yield surface, some just below it."""
+    gives: the same S, eps_p, eps_dot_p, T, damage, failed, to round-off, from the smallest buffer that holds the
+    candidates (the scene's eighth; a second buffer when the first is too small); with more candidates than the
+    largest buffer it takes the full return. A 24 x 24 TC4 box, 40 rows pushed 60 % past the yield surface, some
+    just below it."""
     import dataclasses
 
     from awj_jax.physics import solid as solid_lib
 
     prep = prepare(parse_scene(solid_box_toml(n=24)))
     model, mats = prep.built.model, prep.built.params.materials
-    assert model.plastic_rows == 128  # 576 plastic particles: an eighth, rounded up to 64
+    assert model.plastic_rows == (128, 320)  # 576 plastic particles: an eighth and a half, rounded up to 64
     p = prep.built.particles
     jc = solid_lib._gather(mats.jc(model.kinds), p.mat)
     sy = strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc)
@@ -135,10 +137,10 @@ def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path
                                  eps_p=jnp.asarray(rng.uniform(0.0, 0.3, p.n))))
     compact = model if rows is None else dataclasses.replace(model, plastic_rows=rows)
     cand = int(np.sum(level > 1.0 - solid_lib.YIELD_MARGIN))
-    assert (cand <= compact.plastic_rows) == (path == "compact")
+    assert (cand <= max(compact.plastic_rows)) == (path == "compact")
     dt = 2e-9
     a = solid_lib.end_of_step(compact, mats, q, dt).solid
-    b = solid_lib.end_of_step(dataclasses.replace(model, plastic_rows=0), mats, q, dt).solid
+    b = solid_lib.end_of_step(dataclasses.replace(model, plastic_rows=()), mats, q, dt).solid
     assert float(jnp.max(a.eps_p - q.solid.eps_p)) > 0.0 and int(jnp.sum(a.eps_p > q.solid.eps_p)) == 40
     for name in ("S", "eps_p", "eps_dot_p", "T", "damage"):
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
@@ -150,7 +152,7 @@ def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path
     def loss(m):
         return lambda table: jnp.sum(solid_lib.end_of_step(m, table, q, dt).solid.eps_p)
     ga = jax.tree_util.tree_leaves(jax.grad(loss(compact))(mats))
-    gb = jax.tree_util.tree_leaves(jax.grad(loss(dataclasses.replace(model, plastic_rows=0)))(mats))
+    gb = jax.tree_util.tree_leaves(jax.grad(loss(dataclasses.replace(model, plastic_rows=())))(mats))
     assert any(float(jnp.abs(x).max()) > 0.0 for x in gb)
     for x, y in zip(ga, gb):
         np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-10, atol=1e-12 * float(jnp.abs(y).max()))

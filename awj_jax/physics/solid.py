@@ -141,29 +141,34 @@ YIELD_MARGIN = 1e-3  # a row is a candidate of the compacted return when sigma_e
 def _radial_return(model, S, eps_p, T, dt, jc, rho, live):
     """(S, eps_p, eps_dot_p, T) after :func:`strength.radial_return`, all (N, ...).
 
-    With ``model.plastic_rows`` = P > 0 the return runs over the rows that may yield only, when there are at
-    most P of them: live rows with sigma_eq(S) > (1 - YIELD_MARGIN) sigma_y(eps_p, 0, T), a superset of the
-    return's own plastic test f(0) > 0 (whose sigma_y differs from this one by the round-off of the end
-    temperature solve). Every other row is elastic, and the return would give it S, eps_p, 0 and T unchanged,
-    which is what it keeps. The plastic rows and the Newton iteration count are the same as over all rows.
-    More candidates than P (a Taylor bar at impact): the return over all rows.
+    With ``model.plastic_rows`` = (P_1 < P_2 < ...) the return runs over the rows that may yield only, gathered
+    into the smallest buffer P_k that holds them: live rows with sigma_eq(S) > (1 - YIELD_MARGIN)
+    sigma_y(eps_p, 0, T), a superset of the return's own plastic test f(0) > 0 (whose sigma_y differs from this
+    one by the round-off of the end temperature solve). Every other row is elastic, and the return would give it
+    S, eps_p, 0 and T unchanged, which is what it keeps. The plastic rows and the Newton iteration count are the
+    same as over all rows. More candidates than the largest buffer (a Taylor bar at impact): the return over all
+    rows. One branch of a ``lax.switch`` runs; each buffer compiles its own copy of the return.
     """
     def full(_):
         return strength.radial_return(S, eps_p, T, dt, jc, rho=rho)[:4]
 
-    rows = model.plastic_rows
-    if rows <= 0:
+    tiers = model.plastic_rows
+    if not tiers:
         return full(None)
     n = S.shape[0]
     sy0 = strength.flow_stress(eps_p, jnp.zeros_like(eps_p), T, jc)
     cand = live & (strength.von_mises(S) > (1.0 - YIELD_MARGIN) * sy0)
 
-    def compact(_):
-        idx = jnp.nonzero(cand, size=rows, fill_value=n)[0]  # (P,); the fill rows repeat row n - 1, dropped below
-        g = jnp.minimum(idx, n - 1)
-        jc_rows = jax.tree_util.tree_map(lambda a: a[g] if jnp.ndim(a) else a, jc)
-        S1, e1, r1, T1, _ = strength.radial_return(S[g], eps_p[g], T[g], dt, jc_rows, rho=rho[g])
-        put = lambda a, b: a.at[idx].set(b, mode="drop")  # noqa: E731
-        return put(S, S1), put(eps_p, e1), put(jnp.zeros_like(eps_p), r1), put(T, T1)
+    def compact(rows):
+        def run(_):
+            idx = jnp.nonzero(cand, size=rows, fill_value=n)[0]  # (P,); fill rows repeat row n - 1, dropped below
+            g = jnp.minimum(idx, n - 1)
+            jc_rows = jax.tree_util.tree_map(lambda a: a[g] if jnp.ndim(a) else a, jc)
+            S1, e1, r1, T1, _ = strength.radial_return(S[g], eps_p[g], T[g], dt, jc_rows, rho=rho[g])
+            put = lambda a, b: a.at[idx].set(b, mode="drop")  # noqa: E731
+            return put(S, S1), put(eps_p, e1), put(jnp.zeros_like(eps_p), r1), put(T, T1)
+        return run
 
-    return jax.lax.cond(jnp.sum(cand) <= rows, compact, full, None)
+    count = jnp.sum(cand)
+    branch = sum((count > rows).astype(jnp.int32) for rows in tiers)  # 0: the smallest buffer holds them
+    return jax.lax.switch(branch, [compact(rows) for rows in tiers] + [full], None)
