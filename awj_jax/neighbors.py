@@ -1,4 +1,7 @@
-"""Neighbour search: a thin layer over ``jax_md.partition.neighbor_list``.
+"""Neighbour search: a thin layer over ``jax_md.partition.neighbor_list``'s Dense lists.
+
+The lists are jax-md's (its NeighborList, cell list and skin test); their build over the cell list is
+:mod:`awj_jax.neighbour_build`'s, which gives the same lists bit for bit, cheaper.
 
 * :class:`Domain` is the static box: lengths and which axes are periodic.
   Positions are relative to the box's lower corner.
@@ -29,6 +32,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax_md import partition
 from jax_md.partition import PartitionErrorCode
+
+from awj_jax import neighbour_build
 
 CELL_MARGIN = 3.05  # cells per side needed for jax-md to keep its cell list
 
@@ -251,13 +256,20 @@ class NeighborSearch:
 
 @functools.cache
 def _neighbor_fns(search: NeighborSearch) -> partition.NeighborListFns:
-    """jax-md's allocate/update pair for ``search`` (memoised per search, so the
-    update closure is the same object between calls and jit caches hit)."""
+    """The allocate/update pair for ``search`` (memoised per search, so the update closure is the same
+    object between calls and jit caches hit): jax-md's Dense list with :mod:`awj_jax.neighbour_build`'s
+    build over jax-md's cell list (the same lists, cheaper), or jax-md's own where no cell list fits."""
     domain = search.domain
 
     def disp(a, b, **unused):  # jax-md probes with keyword arguments such as t=
         return domain.displacement(a, b)
 
+    def separation(dx, dy):
+        return tuple(minimum_image(d, domain.box[a], domain.periodic[a]) for a, d in enumerate((dx, dy)))
+
+    if neighbour_build.cell_list_fits(search.grid_box, search.cutoff, search.skin):
+        return neighbour_build.neighbor_list_fns(disp, separation, search.grid_box, search.cutoff, search.skin,
+                                                 search.capacity_multiplier)
     return partition.neighbor_list(
         disp,
         search.grid_box,

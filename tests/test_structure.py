@@ -122,6 +122,7 @@ LAYERS = {
     "awj_jax.params": PHYSICS,
     "awj_jax.model": PHYSICS,
     "awj_jax.neighbors": PHYSICS,
+    "awj_jax.neighbour_build": PHYSICS,
     "awj_jax.state": PHYSICS,
     "awj_jax.physics": PHYSICS,
     "awj_jax.abrasives": PHYSICS,
