@@ -22,18 +22,23 @@ scatter. Here the distance is computed once, on x and y apart; each (particle, c
 mask bits (cells of more than 32 slots give several words: "segments" of <= 32 slots), and output column k
 of row i is found without a scatter: the segment holding i's k-th neighbour from the segment counts'
 prefix (popcounts), then the bit within the word by a 5-step popcount bisection, then one (N, width)
-gather from the id buffer.
+gather from the id buffer. One pass gives jax-md's mask because its two passes compute the same float
+from the same operands (the position buffer holds position[id] bit for bit, and dx*dx + dy*dy is
+``square_distance``'s sum of two squares); the tests compare the lists with jax-md's.
 
-Measured (2-core AMD VM, float32, shared with other work, least of 9 calls, one process): a forced
-rebuild (grid positions, cell list, candidates, prune) with jax-md's stage against this one
+Measured (2-core AMD VM shared with other work, load 2.4-3.2, float32, least of 9 calls in one process,
+the two alternating from the same state): a forced rebuild (``NeighborSearch.rebuild``: grid positions,
+cell list, candidates, prune)
 
-    scene                       N       width  C    cell list  jax-md stage     this stage
-    cutting (warm, 2 chunks)    4226    41     15   0.9 ms     44 ms in all:    6.7 ms
-                                                               candidates 19, prune 24
-                                                               (distances 17, cumsum 4, scatter 3)
-    Taylor-Green 40k (1 chunk)  40000   46     20   7.5 ms     680 ms in all:   62 ms
-                                                               candidates 287, prune 372
-                                                               (distances 264, cumsum 75, scatter 76)
+    scene                        N      width  C    jax-md                         this module
+    cutting (2 chunks warm)      4226   41     15   41 ms: cell list 0.9,           3.1 ms: cell list 1.0,
+                                                    candidates 19, prune 24         mask 1.1, compaction 1.3
+                                                    (distances 17, cumsum 4,
+                                                    scatter 3)
+    Taylor-Green 40k (1 chunk)   40000  46     20   520-680 ms: cell list 7.5,      28 ms: cell list 7.3,
+                                                    candidates 287, prune 372       mask 5.8, compaction 16
+                                                    (distances 264, cumsum 75,
+                                                    scatter 76)
 """
 
 from __future__ import annotations
@@ -113,9 +118,21 @@ def compact(mask, cells, ids, width: int):
         up = rank >= low
         rank = jnp.where(up, rank - low, rank)
         word = jnp.where(up, word >> half, word)
-        slot = slot + jnp.where(up, half, 0)
-    idx = ids.reshape(-1)[slot]
+        slot = jnp.where(up, slot + half, slot)
+    idx = _gather_apart(ids.reshape(-1), slot, total)
     return jnp.where(k < total[:, None], idx, n).astype(jnp.int32), jnp.max(total)
+
+
+def _gather_apart(table, index, total):
+    """table[index] for index (N, K), behind a ``lax.cond`` whose predicate (every count total (N,) >= 0) always
+    holds but is data to XLA.
+
+    XLA fuses elementwise index arithmetic into a gather, and a fused loop with a gather in it runs
+    unvectorised (the compaction then costs x3 on Taylor-Green 40k, x4 on the cutting scene); a cond's
+    operands are buffers of their own, so the arithmetic stays a vectorised loop apart. (A while loop's
+    invariant gather is hoisted out of it, and ``lax.optimization_barrier`` is dropped before fusion.)
+    Under ``vmap`` the cond becomes a select and the gather fuses again: slower, the same values."""
+    return lax.cond(jnp.all(total >= 0), lambda: table[index], lambda: jnp.zeros_like(index))
 
 
 def dense_build(cell_list: partition.CellList, position, width: int, cutoff_sq, separation: Callable):
