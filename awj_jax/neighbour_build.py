@@ -43,6 +43,7 @@ cell list, candidates, prune)
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -146,6 +147,16 @@ def dense_build(cell_list: partition.CellList, position, width: int, cutoff_sq, 
     return compact(mask, cells, ids, min(int(width), 9 * c))
 
 
+@functools.cache
+def _cell_list_fns(box: tuple[float, ...], cell_size: float, capacity_multiplier: float) -> partition.CellListFns:
+    """jax-md's cell-list functions for one box, one per (box, cell size, multiplier): the list keeps them as a
+    static field, so a list allocated afresh at the same capacities must hold the same object, or its pytree
+    structure differs and every jit of it (the runner's chunk) compiles again."""
+    import numpy as np
+
+    return partition.cell_list(np.asarray(box, np.float32), cell_size, capacity_multiplier)
+
+
 def cell_list_fits(box, r_cutoff: float, dr_threshold: float) -> bool:
     """Whether jax-md keeps its cell list for this box (every side longer than 3 cells); if not, it falls
     back to all N^2 candidates and so must :func:`neighbor_list_fns`' caller."""
@@ -185,7 +196,7 @@ def neighbor_list_fns(displacement: Callable, separation: Callable, box, r_cutof
             n = position.shape[0]
             if neighbors is None:
                 cell_size = cutoff
-                cl_fn = partition.cell_list(box, cell_size, capacity_multiplier)
+                cl_fn = _cell_list_fns(tuple(float(b) for b in box), float(cell_size), float(capacity_multiplier))
                 cl = cl_fn.allocate(position, extra_capacity=extra_capacity)
             else:
                 cell_size = neighbors.cell_size

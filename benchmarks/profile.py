@@ -19,9 +19,11 @@ step is not the runner's), timed as the least of ``--repeats`` calls after a war
 * ``rigid_bodies``: body accelerations (segment sums of node forces and torques) and node placement;
 * ``inflow``: the inlet band hold, its books and the feed of rows and grains;
 * ``stable_dt`` and ``diagnostics`` (the per-step reductions);
-* ``host_per_chunk``: ``Runner.run`` over whole chunks minus the compiled chunks alone (non-finite
-  check, diagnostics to NumPy, progress, sorting), per step (a pass in which the list grew, and so
-  recompiled, is run again); ``sort``: the cell sort and its rebuild,
+* ``host_per_chunk``: ``Runner.run`` over whole chunks (one sort among them, compiled beforehand) minus the
+  runner's own time in its chunks (``RunResult.wall_s``: the compiled chunk and the wait for it), so the
+  non-finite check, diagnostics to NumPy, progress and sorting, per step (a pass in which the list grew,
+  and so recompiled, is run again; before stop 26 it was the whole minus the least of 3 compiled chunks,
+  which counted the chunks' spread as host work); ``sort``: the cell sort and its rebuild,
   per call and amortised over ``sort_every x chunk_steps`` steps.
 
 Phases overlap (the rates include the pair geometry; the step includes everything), so the table is a
@@ -240,7 +242,9 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     record("diagnostics", clock(jax.jit(integrate.diagnostics), state, repeats=repeats))
 
     # -- host work per chunk and the cell sort ----------------------------------------------------------
-    chunks = 3
+    chunks = max(4, runner.sort_every)  # a sort among them
+    if runner.sort_every:
+        jax.block_until_ready(_sort(search, state, nbrs))  # compile the sort outside the timed pass
     for _ in range(3):  # a pass in which the list grew recompiled its chunk: run again from where it got
         before = runner.reallocations
         t0 = time.perf_counter()
@@ -249,8 +253,8 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
         state, nbrs = res.state, res.nbrs
         if runner.reallocations == before:
             break
-    compiled = clock(lambda s, nb: advance(model, params, s, nb, chunk, t_end), state, nbrs, repeats=chunks)
-    record("host_per_chunk_per_step", max(total - res.steps / chunk * compiled, 0.0) / max(res.steps, 1))
+    # the runner's own wall_s is its chunks' time (advance and the wait for it): the rest is host work
+    record("host_per_chunk_per_step", max(total - res.wall_s, 0.0) / max(res.steps, 1))
     out["runner_s_per_step"] = total / max(res.steps, 1)
     out["runner_reallocations"] = runner.reallocations
     if runner.sort_every:

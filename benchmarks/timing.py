@@ -26,7 +26,10 @@ def warm_then_time(runner, state, nbrs, steps: int, chunk: int):
     The warm-up lets the neighbour list settle its capacity and compiles the cell-sort pass. A
     timed pass during which the list grew (a reallocation recompiles the chunk) is rerun from the
     same start with the grown capacity, up to three times, so the figure is steady-state stepping
-    (neighbour updates included, compilation excluded).
+    (neighbour updates included, compilation excluded). Before each rerun one untimed chunk from the
+    start compiles the chunk at the list's new capacities (a list allocated afresh at the start can be
+    narrower than the one the overflowing chunk grew to, so its chunk is a new program: before stop 26
+    the rerun timed that compilation, e.g. the cutting step as 36 instead of 8 ms).
 
     Returns (RunResult of the timed pass, start state, warm-up RunResult, compile_s, reruns,
     reallocations during the kept timed pass).
@@ -46,6 +49,7 @@ def warm_then_time(runner, state, nbrs, steps: int, chunk: int):
         if runner.reallocations == before or reruns >= 3:
             break
         reruns += 1
-        before = runner.reallocations
         nbrs = runner.allocate(start.particles.x, start.particles.active)
+        runner.run(start, nbrs, t_end=1.0, max_steps=chunk)  # compile at these capacities, untimed
+        before = runner.reallocations
     return res, start, warm, compile_s, reruns, runner.reallocations - before

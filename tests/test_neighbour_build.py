@@ -150,3 +150,21 @@ def test_a_box_of_fewer_than_three_cells_is_refused():
     with pytest.raises(ValueError, match="3 cells"):
         neighbour_build.neighbor_list_fns(lambda a, b: a - b, lambda dx, dy: (dx, dy), np.array([1.0, 0.2]),
                                           0.08, 0.01, 1.5)
+
+
+def test_a_fresh_allocation_has_the_same_pytree_structure():
+    """Two lists allocated afresh at the same capacities are the same pytree type (the cell-list functions
+    they keep as a static field are one object), so a jit of a function taking the list compiles once:
+    before, every allocation made a new structure and the runner's chunk compiled again."""
+    search = NeighborSearch(Domain((1.0, 1.0)), cutoff=0.1, skin=0.02)
+    x = jnp.asarray(np.random.default_rng(3).uniform(0.0, 1.0, (200, 2)), jnp.float32)
+    a, b = search.allocate(x), search.allocate(x)
+    assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
+    traces = []
+
+    @jax.jit
+    def width(nb):
+        traces.append(1)
+        return nb.idx.shape[1] + 0 * nb.idx[0, 0]
+    width(a), width(b)
+    assert len(traces) == 1
