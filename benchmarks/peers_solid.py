@@ -205,6 +205,24 @@ def _f(v, fmt=".3f") -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
+def keep_previous_part(report: dict, out: Path, part: str) -> None:
+    """Copy section ``part`` of the report already at ``out`` (if any) into ``report``, with the run it came
+    from (created, note, machine, load) under ``kept_from_previous[part]``: an ``--only`` run replaces its
+    own part and loses nothing of the other."""
+    if not out.exists():
+        return
+    try:
+        old = json.loads(out.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise SystemExit(f"error: {out}: cannot read the previous results to keep its {part!r} part ({exc})") from None
+    if part not in old:
+        return
+    report[part] = old[part]
+    previous = old.get("kept_from_previous", {}).get(part) or {
+        k: old.get(k) for k in ("created", "note", "machine", "load_average_at_start", "load_average_at_end")}
+    report.setdefault("kept_from_previous", {})[part] = previous
+
+
 def markdown(report: dict) -> str:
     """Markdown tables of a peers_solid.json report."""
     m = report.get("machine", {})
@@ -376,6 +394,8 @@ def main(argv=None) -> int:
               "quick": q, "ranks": args.ranks, "machine": machine_and_versions(), "load_average_at_start": load0,
               "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
               "reproduce": "python benchmarks/peers_solid.py " + " ".join(argv if argv is not None else sys.argv[1:])}
+    if args.only is not None:  # one part: the other stays as the file has it, with where it came from
+        keep_previous_part(report, args.out, "throughput_2d" if args.only == "taylor" else "taylor_bar")
     if args.only in (None, "taylor"):
         run_taylor(args, report)
     if args.only in (None, "throughput"):

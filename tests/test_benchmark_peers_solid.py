@@ -169,6 +169,24 @@ def test_no_softening_override_puts_copper_without_heating_in_the_scene():
     assert cells == pytest.approx(5000, rel=1e-9) and s.domain.symmetry_y and not s.domain.symmetry_x
 
 
+def test_an_only_run_keeps_the_other_part(tmp_path):
+    """``--only throughput`` replaces the throughput part and keeps the Taylor part of the file, with the run it
+    came from (a stop-26 ``--only throughput`` run had dropped it)."""
+    out = tmp_path / "peers_solid.json"
+    out.write_text(json.dumps({"created": "then", "note": "first run", "taylor_bar": {"lammps": [1]},
+                               "throughput_2d": {"old": True}}))
+    report = {"created": "now"}
+    peers_solid.keep_previous_part(report, out, "taylor_bar")
+    assert report["taylor_bar"] == {"lammps": [1]} and "throughput_2d" not in report
+    assert report["kept_from_previous"]["taylor_bar"]["created"] == "then"
+    peers_solid.write_json(report, out)
+    again = {"created": "later"}  # kept twice: the provenance is the run that measured it
+    peers_solid.keep_previous_part(again, out, "taylor_bar")
+    assert again["kept_from_previous"]["taylor_bar"]["note"] == "first run"
+    peers_solid.keep_previous_part(again, tmp_path / "absent.json", "throughput_2d")
+    assert "throughput_2d" not in again
+
+
 def test_markdown_and_atomic_json(tmp_path):
     row = {"load_average_before": [0.5, 0.4, 0.3], "load_average_after": [0.9, 0.5, 0.3]}
     report = {"machine": {"cpu": "cpu", "cores": 2, "lammps": {"lammps": "2025.7.22.4.0"}, "jax_version": "0.10"},
