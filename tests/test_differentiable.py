@@ -244,7 +244,7 @@ def test_gradients_are_finite_at_isotropic_stress_and_interfaces(x64):
     assert any(np.any(np.asarray(a) != 0.0) for a in leaves)
 
 
-# in CI: 153 s on the quiet 2-core VM since stop 26's one-cell-list-per-box fix (about 7 min before)
+@pytest.mark.slow  # 153 s on 2 cores (stop 26) but ~19 GB: OOM-killed beside a second xdist worker (24 GB)
 def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
     """d(mean kerf depth over two random layouts)/d(A): one vmapped ensemble against each member alone."""
     from awj_jax.differentiable import ensemble_rollout_fn
