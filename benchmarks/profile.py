@@ -82,6 +82,20 @@ def timed(fn, *args, repeats: int, spread: list | None = None) -> float:
     return min(times)
 
 
+def _run_until_settled(runner, state, nbrs, steps: int, tries: int):
+    """``Runner.run`` passes of ``steps`` steps, each from where the last one got, until one runs without the
+    neighbour list growing (at most ``tries``): (the last pass's RunResult, its wall time [s])."""
+    for _ in range(tries):
+        before = runner.reallocations
+        t0 = time.perf_counter()
+        res = runner.run(state, nbrs, t_end=1.0, max_steps=steps)
+        total = time.perf_counter() - t0
+        state, nbrs = res.state, res.nbrs
+        if runner.reallocations == before:
+            break
+    return res, total
+
+
 def scene_of(name: str, tg_particles: int = 0):
     """A built-in scene or a scene TOML file (``name`` ending in .toml), without snapshots; ``taylor-green``
     refined to about ``tg_particles`` particles when that is > 0."""
@@ -128,13 +142,9 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     state, nbrs = prep.start()
     t0 = time.perf_counter()
     warm = runner.run(state, nbrs, t_end=1.0, max_steps=2 * chunk)  # settle the list's capacity
+    # then until a whole chunk runs without growing the list (a grown list would be timed truncated)
+    warm, _ = _run_until_settled(runner, warm.state, warm.nbrs, chunk, tries=8)
     state, nbrs = warm.state, warm.nbrs
-    for _ in range(8):  # until a whole chunk runs without growing the list (a grown list would be timed truncated)
-        before = runner.reallocations
-        warm = runner.run(state, nbrs, t_end=1.0, max_steps=chunk)
-        state, nbrs = warm.state, warm.nbrs
-        if runner.reallocations == before:
-            break
     warm_s = time.perf_counter() - t0
     n = int(state.particles.n)
     k = int(nbrs.idx.shape[1])
@@ -245,14 +255,9 @@ def profile_scene(name: str, repeats: int, tg_particles: int) -> dict:
     chunks = max(4, runner.sort_every)  # a sort among them
     if runner.sort_every:
         jax.block_until_ready(_sort(search, state, nbrs))  # compile the sort outside the timed pass
-    for _ in range(3):  # a pass in which the list grew recompiled its chunk: run again from where it got
-        before = runner.reallocations
-        t0 = time.perf_counter()
-        res = runner.run(state, nbrs, t_end=1.0, max_steps=chunks * chunk)
-        total = time.perf_counter() - t0
-        state, nbrs = res.state, res.nbrs
-        if runner.reallocations == before:
-            break
+    # a pass in which the list grew recompiled its chunk: run again from where it got
+    res, total = _run_until_settled(runner, state, nbrs, chunks * chunk, tries=3)
+    state, nbrs = res.state, res.nbrs
     # the runner's own wall_s is its chunks' time (advance and the wait for it): the rest is host work
     record("host_per_chunk_per_step", max(total - res.wall_s, 0.0) / max(res.steps, 1))
     out["runner_s_per_step"] = total / max(res.steps, 1)
