@@ -44,6 +44,8 @@ from awj_jax.pytree import replace
 from awj_jax.scene import Built, build, dtype_of, grain_layout_params
 from awj_jax.schema import ConfigError
 
+MEMBERS_AXIS = "members"  # the vmap axis of a batch's members (Model.members_axis)
+
 
 class BatchError(SimulationError):
     """A batch run stopped: a member's state became non-finite."""
@@ -162,8 +164,8 @@ def build_batch(scene: Scene, seeds) -> Batch:
     n = max(b.particles.n for b in built)
     if len(set(nodes)) > 1:
         n += 1  # every member then ends with a padding particle: the node passes' filler row
-    # no compacted radial return: under vmap its branch on the count of yielding rows would run both paths
-    model = dataclasses.replace(built[0].model, parking=n, n_nodes=max(nodes), plastic_rows=())
+    # the compacted radial return picks its buffer for the whole batch (Model.members_axis)
+    model = dataclasses.replace(built[0].model, parking=n, n_nodes=max(nodes), members_axis=MEMBERS_AXIS)
     parts = stack([pad_particles(b.particles, n) for b in built])
     bodies = stack([b.bodies for b in built]) if built[0].bodies is not None else None
     return Batch(scene=scene, seeds=seeds, built=built, n=n, model=model, params=built[0].params,
@@ -196,7 +198,8 @@ def _batched_advance(model, n_steps: int):
         xg = jax.vmap(search.grid_positions)(half.x, half.active)
         may = jnp.any(jax.vmap(search.may_rebuild)(xg, nb) & run)
         nb = jax.lax.cond(may, update, lambda xg, nb, run: nb, xg, nb, run)
-        return jax.vmap(lambda st, h, b, n: integrate.finish(model, params, st, h, b, n))(s, half, bodies, nb), nb
+        finish = jax.vmap(lambda st, h, b, n: integrate.finish(model, params, st, h, b, n), axis_name=MEMBERS_AXIS)
+        return finish(s, half, bodies, nb), nb
 
     def chunk(params, state, nbrs, t_end):
         return time_loop.scan_steps(functools.partial(step, params), integrate.diagnostics, state, nbrs, n_steps,

@@ -237,18 +237,19 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
     becomes a select, so every member's list is rebuilt every step (correct, slower than the batch runner).
     ``f.members``: the members' Built; ``f.plan``: one plan for all (the largest step count and buffers).
     """
-    from awj_jax.batch import build_batch
+    from awj_jax.batch import MEMBERS_AXIS, build_batch
 
     if checkpoint not in CHECKPOINT_MODES:
         raise ValueError(f"checkpoint = {checkpoint!r} must be one of {CHECKPOINT_MODES}")
     batch = build_batch(scene, seeds)
     t_end = float(scene.time.t_end) if t_end is None else float(t_end)
     model, n = batch.model, batch.n
+    alone = dataclasses.replace(model, members_axis=None)  # a member run on its own binds no members axis
     members = []
     for b, built in enumerate(batch.built):
         pad = n - built.particles.n
         members.append(dataclasses.replace(
-            built, model=model, particles=jax.tree_util.tree_map(lambda a, b=b: a[b], batch.particles),
+            built, model=alone, particles=jax.tree_util.tree_map(lambda a, b=b: a[b], batch.particles),
             area=np.concatenate([built.area, np.zeros(pad)]), block=np.concatenate([built.block, np.full(pad, -1)])))
     plans = [plan_rollout(m, t_end, margin=margin) for m in members]
     plan = RolloutPlan(t_end=t_end, n_steps=max(p.n_steps for p in plans), width=max(p.width for p in plans),
@@ -270,7 +271,7 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
         return run(params, built, template)
 
     def f(params: Params):
-        return jax.vmap(one, in_axes=(None, 0, 0))(params, stacked, templates)
+        return jax.vmap(one, in_axes=(None, 0, 0), axis_name=MEMBERS_AXIS)(params, stacked, templates)
 
     f.plan = plan
     f.members = members

@@ -163,6 +163,10 @@ class Model:
     plastic_rows   row counts (ascending) of the compacted radial return (physics/solid.end_of_step): the
                    return runs over the rows at or near yield only, gathered into the smallest of these
                    buffers that holds them, and over all rows when none does (): always over all rows)
+    members_axis   name of the ``vmap`` axis of a batch's members (awj_jax.batch), or None: the compacted
+                   return then picks one buffer for the whole batch (the largest member count, a ``pmax``
+                   over that axis), so its ``lax.switch`` stays a switch under ``vmap`` instead of a select
+                   that runs every buffer and the full return
     """
 
     domain: Domain
@@ -201,6 +205,7 @@ class Model:
     node_acceleration: bool = False
     inflow: Inlet | None = None
     plastic_rows: tuple[int, ...] = ()
+    members_axis: str | None = None
 
     @property
     def solids(self) -> bool:

@@ -147,7 +147,8 @@ def _radial_return(model, S, eps_p, T, dt, jc, rho, live):
     one by the round-off of the end temperature solve). Every other row is elastic, and the return would give it
     S, eps_p, 0 and T unchanged, which is what it keeps. The plastic rows and the Newton iteration count are the
     same as over all rows. More candidates than the largest buffer (a Taylor bar at impact): the return over all
-    rows. One branch of a ``lax.switch`` runs; each buffer compiles its own copy of the return.
+    rows. One branch of a ``lax.switch`` runs; each buffer compiles its own copy of the return. In a batch
+    (``model.members_axis``) the count is the largest member's, so every member takes the same branch.
     """
     def full(_):
         return strength.radial_return(S, eps_p, T, dt, jc, rho=rho)[:4]
@@ -170,5 +171,7 @@ def _radial_return(model, S, eps_p, T, dt, jc, rho, live):
         return run
 
     count = jnp.sum(cand)
+    if model.members_axis is not None:
+        count = jax.lax.pmax(count, model.members_axis)  # unbatched under vmap: the switch stays a switch
     branch = sum((count > rows).astype(jnp.int32) for rows in tiers)  # 0: the smallest buffer holds them
     return jax.lax.switch(branch, [compact(rows) for rows in tiers] + [full], None)
