@@ -215,3 +215,46 @@ def test_block_role_must_match_material(role, material, msg):
     text = solid_box_toml(material=material).replace('role = "solid"', f'role = "{role}"')
     with pytest.raises(ConfigError, match=msg):
         build(parse_scene(text))
+
+
+def test_batch_members_share_one_buffer_and_keep_the_switch(x64):
+    """Model.members_axis: under ``vmap`` the compacted return's buffer is chosen once for all members (the
+    largest member's count), so the jaxpr keeps a ``cond`` (without the axis, the batched index makes every
+    buffer and the full return run: no ``cond`` left); each member's result equals its full return. Two
+    members of a 24 x 24 TC4 box: one with 40 rows past yield (the first buffer holds them), one with 200 (it
+    needs the second); both take the second."""
+    import dataclasses
+
+    import jax
+
+    from awj_jax.physics import solid as solid_lib
+
+    prep = prepare(parse_scene(solid_box_toml(n=24)))
+    model, mats = prep.built.model, prep.built.params.materials
+    p = prep.built.particles
+    jc = solid_lib._gather(mats.jc(model.kinds), p.mat)
+    sy = np.asarray(strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc))
+    rng = np.random.default_rng(2)
+    S = rng.standard_normal((p.n, 4))
+    S[:, 3] = -S[:, 0] - S[:, 1]
+    S /= np.asarray(strength.von_mises(jnp.asarray(S)))[:, None]
+    members = []
+    for k in (40, 200):
+        level = np.full(p.n, 0.5)
+        level[:k] = 1.6
+        members.append(replace(p, solid=replace(p.solid, S=jnp.asarray(S * (level * sy)[:, None]))))
+    stacked = jax.tree_util.tree_map(lambda *a: jnp.stack(a), *members)
+    dt = 2e-9
+    batch = dataclasses.replace(model, members_axis="members")
+
+    def eps(m):
+        return jax.vmap(lambda q: solid_lib.end_of_step(m, mats, q, dt).solid.eps_p, axis_name="members")
+
+    prims = {e.primitive.name for e in jax.make_jaxpr(eps(batch))(stacked).jaxpr.eqns}
+    plain = {e.primitive.name for e in jax.make_jaxpr(eps(model))(stacked).jaxpr.eqns}
+    assert "cond" in prims and "pmax" in prims and "cond" not in plain
+    got = np.asarray(eps(batch)(stacked))
+    for b, q in enumerate(members):
+        full = np.asarray(solid_lib.end_of_step(dataclasses.replace(model, plastic_rows=()), mats, q, dt).solid.eps_p)
+        assert int(np.sum(full > 0.0)) == (40, 200)[b]
+        np.testing.assert_allclose(got[b], full, rtol=1e-13, atol=1e-13 * np.abs(full).max())
