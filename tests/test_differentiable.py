@@ -5,6 +5,9 @@ Each check replays the step sequence of the unperturbed run (``f(params, dts)``)
 the trajectory with the steps the forward pass took, and so are the finite differences. Relative step 1e-6
 (the loss is piecewise smooth: kinks where a particle switches between elastic and plastic, an artificial-
 viscosity pair opens or closes, the particle at a maximum changes; a larger step straddles some of them).
+Where even 1e-6 straddles one, the one-sided slopes of that output disagree, and its difference is taken
+again at 1e-7, then 1e-8 (:func:`jacobian_vs_fd`): "wherever the quantity is smooth" is judged over the
+stencil actually used.
 """
 
 import jax
@@ -18,7 +21,7 @@ from awj_jax.differentiable import RolloutError, RolloutPlan, checked, rollout_f
 from awj_jax.params import get_param, set_params
 from awj_jax.pytree import replace
 
-REL_STEP = 1e-6
+REL_STEPS = (1e-6, 1e-7, 1e-8)  # relative finite-difference steps, the first one first (module docstring)
 TOLERANCE = 1e-4  # relative agreement asked for where the quantity is smooth
 
 
@@ -31,7 +34,12 @@ def short_taylor_bar(t_end=4.0e-5):
 
 
 def jacobian_vs_fd(f, p0, paths, dts):
-    """(J by forward mode (Q, P), central differences (Q, P), values (Q,)) of f's stacked outputs."""
+    """(J by forward mode (Q, P), central differences (Q, P), values (Q,)) of f's stacked outputs.
+
+    Each column is differenced at the steps REL_STEPS in turn: an output keeps the first central difference
+    whose forward and backward slopes agree within TOLERANCE of it (or of 1e-3 of its row's largest
+    derivative, where it is smaller): no kink inside the stencil. An output with a kink inside every stencil
+    keeps the last difference, and the comparison judges it as it is."""
     theta0 = jnp.asarray([float(get_param(p0, q)) for q in paths])
 
     def g(theta):
@@ -39,12 +47,24 @@ def jacobian_vs_fd(f, p0, paths, dts):
 
     jg = jax.jit(g)
     J = np.asarray(jax.jit(jax.jacfwd(g))(theta0))
+    f0 = np.asarray(jg(theta0))
     fd = np.zeros_like(J)
     for k in range(len(paths)):
-        e = np.zeros(len(paths))
-        e[k] = REL_STEP * float(theta0[k])
-        fd[:, k] = (np.asarray(jg(theta0 + e)) - np.asarray(jg(theta0 - e))) / (2.0 * e[k])
-    return J, fd, np.asarray(jg(theta0))
+        open_rows = np.ones(J.shape[0], bool)
+        for rel in REL_STEPS:
+            e = np.zeros(len(paths))
+            e[k] = rel * float(theta0[k])
+            fp, fm = np.asarray(jg(theta0 + e)), np.asarray(jg(theta0 - e))
+            central, forward, backward = (fp - fm) / (2.0 * e[k]), (fp - f0) / e[k], (f0 - fm) / e[k]
+            fd[open_rows, k] = central[open_rows]
+            scale = np.maximum(np.abs(central), 1e-3 * np.abs(J).max(axis=1))
+            kinked = np.abs(forward - backward) > TOLERANCE * scale
+            if rel != REL_STEPS[0] and np.any(open_rows):
+                print(f"  d / d {paths[k]}: {int(np.sum(open_rows))} output(s) differenced again at {rel:g}")
+            open_rows &= kinked
+            if not np.any(open_rows):
+                break
+    return J, fd, f0
 
 
 def assert_close(J, fd, names, paths, floor=0.0):
@@ -62,7 +82,7 @@ def assert_close(J, fd, names, paths, floor=0.0):
     return worst
 
 
-@pytest.mark.slow  # ~3 min on 2 cores
+# In CI (issue 15): 157 s alone on 2 cores at load 3, 1.8 GB
 def test_taylor_bar_gradients_match_finite_differences(x64):
     """d(final length, face diameter, radius profile)/d(A, B, n, C, m) of a coarse bar run to rest."""
     scene = short_taylor_bar()
@@ -164,7 +184,7 @@ def _crater_observables(scene, weight=None):
             "depth": ob.crater_depth(scene, cols, weight=weight)}
 
 
-@pytest.mark.slow  # 100-200 s on 2 cores (CI time); the rollout FD checks in CI: test_batch_and_grad, test_rigid
+# In CI (issue 15): 125 s alone on 2 cores at load 3, 1.9 GB
 def test_crater_gradients_match_finite_differences(x64):
     """d(crater profile, depth)/d(A, B, C) of a grain impact into TC4 (plain damage model)."""
     scene = crater_scene()
@@ -185,7 +205,7 @@ def test_crater_gradients_match_finite_differences(x64):
     assert J[-1, 0] < 0.0  # a stronger target: a shallower crater
 
 
-@pytest.mark.slow  # ~2 min on 2 cores
+# In CI (issue 15): 97 s alone on 2 cores at load 3, 2.0 GB
 def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     """With numerics.damage_band the damage constants act smoothly: d(crater)/d(D1, D2) against finite
     differences; the plain model's derivative is zero (failure is a switch)."""
@@ -212,7 +232,7 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     assert_close(J, fd, names, paths, floor=1e-2)
 
 
-@pytest.mark.slow  # ~2.5 min on 2 cores
+# In CI (issue 15): 200 s alone on 2 cores at load 3, 2.3 GB
 def test_short_cut_kerf_gradient_matches_finite_differences(x64):
     """d(smooth kerf profile)/d(TC4 A, jet speed) of the default cutting scene, coarse and short."""
     scene, _ = load_scene("cutting", ["discretisation.dx=2e-5", "discretisation.precision=float64",
@@ -244,7 +264,8 @@ def test_gradients_are_finite_at_isotropic_stress_and_interfaces(x64):
     assert any(np.any(np.asarray(a) != 0.0) for a in leaves)
 
 
-@pytest.mark.slow  # 153 s on 2 cores (stop 26) but ~19 GB: OOM-killed beside a second xdist worker (24 GB)
+# In CI (issue 15): per-step checkpoints, 297 s alone on 2 cores at load 3 and 3.0 GB (without checkpoints
+# it was 153 s but about 19 GB, and the OOM killer took its xdist worker beside the other one)
 def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
     """d(mean kerf depth over two random layouts)/d(A): one vmapped ensemble against each member alone."""
     from awj_jax.differentiable import ensemble_rollout_fn
@@ -253,7 +274,7 @@ def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
                                       "time.t_end=1.0e-7"])
     cols = np.linspace(-2.0e-4, 2.0e-4, 9) + 4.5e-4
     obs = {"depth": ob.crater_depth(scene, cols)}
-    ens = ensemble_rollout_fn(scene, (1, 2), obs, checkpoint="none")
+    ens = ensemble_rollout_fn(scene, (1, 2), obs, checkpoint="step")
     p0 = ens.members[0].params
     path = "materials.ti6al4v.jc_a"
     a0 = float(get_param(p0, path))
@@ -264,7 +285,7 @@ def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
     g_mean = float(jax.jit(jax.grad(mean_depth))(a0))
     per_seed = []
     for member in ens.members:
-        f = rollout_fn(None, obs, plan=ens.plan, checkpoint="none", built=member)
+        f = rollout_fn(None, obs, plan=ens.plan, checkpoint="step", built=member)
         per_seed.append(float(jax.jit(jax.grad(lambda a, f=f: f(set_params(p0, {path: a}))["depth"]))(a0)))
     print(f"d mean depth / dA: ensemble {g_mean:.10e}, mean of members {np.mean(per_seed):.10e} ({per_seed})")
     assert g_mean != 0.0 and per_seed[0] != per_seed[1]  # the layouts differ, and so do their gradients

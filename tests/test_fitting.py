@@ -113,7 +113,7 @@ def test_a_parameter_the_scene_does_not_use_is_an_error(path, msg):
         check_used(build(scene), path)
 
 
-@pytest.mark.slow  # ~6 min on 2 cores
+# In CI (issue 15): 296 s alone on 2 cores at load 3, 2.3 GB
 def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     """A crater profile made with known TC4 constants; a fit of A, B, n started 30 % off. Each parameter is
     recovered within 2 %, or the Gauss-Newton covariance says the profile does not constrain it (relative
