@@ -2,8 +2,11 @@
 
 Compiled programs are stored under ``$AWJ_COMPILE_CACHE`` (default ``~/.cache/awj_jax/xla``) keyed by
 the program itself, so a changed scene or code compiles afresh and an unchanged one loads in a moment.
-``AWJ_COMPILE_CACHE=off`` turns it off. Only programs that took at least a second to compile are stored.
-This sets JAX's process-wide configuration: the command line calls it, the library never does.
+``AWJ_COMPILE_CACHE=off`` turns it off. Every program is stored, however short its compilation
+(MIN_COMPILE_S): an ``awj run`` compiles a few hundred small programs beside its chunk, and with JAX's
+usual one-second floor they were compiled again on every run (a short ``cutting`` run: 38.5 s the second
+time with the floor, 25.6 s without, the first run 61 s; its cache 1.8 MB). This sets JAX's process-wide
+configuration: the command line calls it, the library never does.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import os
 from pathlib import Path
 
 ENV = "AWJ_COMPILE_CACHE"
+MIN_COMPILE_S = 0.0  # store programs that took at least this long to compile (module docstring)
 
 
 def enable() -> Path | None:
@@ -29,5 +33,5 @@ def enable() -> Path | None:
     import jax
 
     jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_S)
     return path

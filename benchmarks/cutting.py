@@ -85,7 +85,7 @@ def step_point(variant: str, steps: int, target_particles: int | None) -> dict:
 
 
 def default_run_point() -> dict:
-    """``awj run cutting`` end to end, as a user runs it."""
+    """``awj run cutting`` end to end, as a user runs it (with the compile cache of ``$AWJ_COMPILE_CACHE``)."""
     from awj_jax.cli import main
 
     with tempfile.TemporaryDirectory() as d:
@@ -146,11 +146,15 @@ def main(argv=None) -> int:
     print(f"large        {p['particles']:6d} particles  {p['particle_steps_per_s'] / 1e6:6.3f} M particle-steps/s"
           f"  {1e3 * p['wall_s_per_step']:6.1f} ms/step", flush=True)
     if not args.quick:
-        p = _child(["default-run", "0", "0"])
-        points.append(p)
-        print(f"default run  {p['particles']:6d} particles, {p['steps']} steps to {p['sim_time_s']:.3g} s in "
-              f"{p['wall_s_total']:.1f} s total ({p['overall_particle_steps_per_s'] / 1e6:.3f} M particle-steps/s "
-              f"including build, compile, output)", flush=True)
+        # the first run on an empty compile cache, then a second one in a new process on what it stored
+        with tempfile.TemporaryDirectory() as cache:
+            for variant, label in (("default-run", "cold cache"), ("default-run-warm", "warm cache")):
+                p = child_point(__file__, ["--point", "default-run", "0", "0"], env={"AWJ_COMPILE_CACHE": cache})
+                p["variant"] = variant
+                points.append(p)
+                print(f"default run  {p['particles']:6d} particles, {p['steps']} steps to {p['sim_time_s']:.3g} s "
+                      f"in {p['wall_s_total']:.1f} s total, {label} ({p['overall_particle_steps_per_s'] / 1e6:.3f} M "
+                      f"particle-steps/s including build, compile, output)", flush=True)
     base = points[0]["wall_s_per_step"]
     report = {"machine": machine_info(), "note": args.note, "quick": args.quick, "scene": SCENE,
               "points": points,

@@ -38,7 +38,7 @@ def probed(tmp_path_factory):
 def test_a_cache_folder_is_made_and_given_to_jax(probed):
     tmp, got = probed
     g = got[str(tmp / "xla")]
-    assert g["path"] == str(tmp / "xla") == g["dir"] and g["min"] == 1.0
+    assert g["path"] == str(tmp / "xla") == g["dir"] and g["min"] == compile_cache.MIN_COMPILE_S == 0.0
     assert (tmp / "xla").is_dir()
 
 
