@@ -161,7 +161,8 @@ def plot_data(path, result: dict) -> Path:
         ax.bar(k - 0.2, rel, 0.4, label="initial", color="tab:blue")
         ax.bar(k + 0.2, fit, 0.4, label="fitted", color="tab:red")
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_xticks(k, [f"{r['experiment']}\n{r['label']}" for r in scalars], fontsize=7)
+        ax.set_xticks(k, [f"{r['experiment']}: {r['label'].removeprefix('bar_').replace('_', ' ')}" for r in scalars],
+                      fontsize=7, rotation=35, ha="right")  # one slanted line each: side by side they overlapped
         ax.set_ylabel("prediction / measured - 1 [%]")
         ax.legend(fontsize=8)
     fig.tight_layout()
