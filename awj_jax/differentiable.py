@@ -35,6 +35,7 @@ too small for these parameters) or a rollout that does not reach t_end in the pl
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -235,7 +236,8 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
     count). ``jax.grad`` of a mean over the members is the mean of the members' gradients (Monte Carlo
     gradients). Each member keeps its own time steps; under ``vmap`` jax-md's rebuild-or-keep choice
     becomes a select, so every member's list is rebuilt every step (correct, slower than the batch runner).
-    ``f.members``: the members' Built; ``f.plan``: one plan for all (the largest step count and buffers).
+    ``f.members``: the members' Built; ``f.plan``: one plan for all (the largest step count and buffers);
+    ``f.member(params, b)``: member b alone, without the vmap (to compare a member's gradient with its share).
     """
     from awj_jax.batch import MEMBERS_AXIS, build_batch
 
@@ -265,15 +267,24 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
                "group": None if members[0].group is None else jnp.asarray(np.stack([m.group for m in members]))}
     base = members[0]
 
-    def one(params, data, template):
+    run_alone, _ = _rollout(alone, plan, observables, checkpoint, levels, members[0].particles.x.dtype)
+
+    def one(params, data, template, rollout=run):
         built = dataclasses.replace(base, particles=data["particles"], bodies=data["bodies"], area=data["area"],
                                     block=data["block"], group=data["group"])
-        return run(params, built, template)
+        return rollout(params, built, template)
 
     def f(params: Params):
         return jax.vmap(one, in_axes=(None, 0, 0), axis_name=MEMBERS_AXIS)(params, stacked, templates)
 
+    def member(params: Params, b):
+        """Member ``b`` (an index, may be traced) rolled out on its own, without the vmap: one compiled
+        program serves every member."""
+        pick = functools.partial(jax.tree_util.tree_map, lambda a: a[b])
+        return one(params, pick(stacked), pick(templates), rollout=run_alone)
+
     f.plan = plan
+    f.member = member
     f.members = members
     f.lengths = lengths
     f.seeds = tuple(batch.seeds)

@@ -5,12 +5,21 @@ Two autouse fixtures keep one test's setting from reaching another: each module 
 the process had before it and gives it back at its end, and each test gives back the setting it found
 (after the module's own fixtures ran, so a module whose fixture builds a float64 scene keeps float64 for
 its tests, and only for them).
+
+The tests call the command line in-process, and the command line turns on JAX's persistent compilation
+cache for the whole process (awj_jax/compile_cache.py). The suite turns it off (AWJ_COMPILE_CACHE=off,
+which subprocesses inherit): tests do not write into the user's cache, and two xdist workers do not share
+one folder that JAX writes without locking. tests/test_compile_cache.py sets the variable itself.
 """
 
 from __future__ import annotations
 
+import os
+
 import jax
 import pytest
+
+os.environ["AWJ_COMPILE_CACHE"] = "off"
 
 
 def _restore(old: bool) -> None:
