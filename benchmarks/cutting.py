@@ -108,8 +108,8 @@ def default_run_point() -> dict:
             "kerf_end": {c: float(k[c][-1]) for c in ("depth", "top_width", "taper_deg", "removed_area")}}
 
 
-def _child(args: list[str]) -> dict:
-    return child_point(__file__, ["--point", *args])
+def _child(args: list[str], env: dict | None = None) -> dict:
+    return child_point(__file__, ["--point", *args], env=env)
 
 
 def main(argv=None) -> int:
@@ -149,7 +149,7 @@ def main(argv=None) -> int:
         # the first run on an empty compile cache, then a second one in a new process on what it stored
         with tempfile.TemporaryDirectory() as cache:
             for variant, label in (("default-run", "cold cache"), ("default-run-warm", "warm cache")):
-                p = child_point(__file__, ["--point", "default-run", "0", "0"], env={"AWJ_COMPILE_CACHE": cache})
+                p = _child(["default-run", "0", "0"], env={"AWJ_COMPILE_CACHE": cache})
                 p["variant"] = variant
                 points.append(p)
                 print(f"default run  {p['particles']:6d} particles, {p['steps']} steps to {p['sim_time_s']:.3g} s "

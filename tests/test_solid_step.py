@@ -110,6 +110,21 @@ def test_uniform_stress_across_water_tc4_interface_is_in_equilibrium(x64):
     assert a < 1e-9 * scale
 
 
+def _tc4_box_and_unit_stresses(seed: int):
+    """(prepared 24 x 24 TC4 box, its flow stress at rest sy (N,), random traceless deviatoric stresses of unit
+    von Mises stress (N, 4), the generator that drew them) for the compacted-return tests."""
+    from awj_jax.physics import solid as solid_lib
+
+    prep = prepare(parse_scene(solid_box_toml(n=24)))
+    mats, p = prep.built.params.materials, prep.built.particles
+    jc = solid_lib._gather(mats.jc(prep.built.model.kinds), p.mat)
+    sy = np.asarray(strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc))
+    rng = np.random.default_rng(seed)
+    direction = rng.standard_normal((p.n, 4))
+    direction[:, 3] = -direction[:, 0] - direction[:, 1]  # traceless
+    return prep, sy, direction / np.asarray(strength.von_mises(jnp.asarray(direction)))[:, None], rng
+
+
 @pytest.mark.parametrize("rows,path", [(None, "compact"), ((8, 64), "compact"), ((8, 32), "full")])
 def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path):
     """end_of_step over the rows at or near yield only (Model.plastic_rows) gives what the return over every row
@@ -121,19 +136,13 @@ def test_compacted_radial_return_equals_the_return_over_all_rows(x64, rows, path
 
     from awj_jax.physics import solid as solid_lib
 
-    prep = prepare(parse_scene(solid_box_toml(n=24)))
+    prep, sy, S, rng = _tc4_box_and_unit_stresses(seed=1)
     model, mats = prep.built.model, prep.built.params.materials
     assert model.plastic_rows == (128, 320)  # 576 plastic particles: an eighth and a half, rounded up to 64
     p = prep.built.particles
-    jc = solid_lib._gather(mats.jc(model.kinds), p.mat)
-    sy = strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc)
-    rng = np.random.default_rng(1)
-    direction = rng.standard_normal((p.n, 4))
-    direction[:, 3] = -direction[:, 0] - direction[:, 1]  # traceless
-    S = direction / np.asarray(strength.von_mises(jnp.asarray(direction)))[:, None]  # unit von Mises stress
     level = np.full(p.n, 0.5)
     level[:40], level[40:60] = 1.6, 0.9995  # plastic; within the candidates' margin, elastic
-    q = replace(p, solid=replace(p.solid, S=jnp.asarray(S * (level * np.asarray(sy))[:, None]),
+    q = replace(p, solid=replace(p.solid, S=jnp.asarray(S * (level * sy)[:, None]),
                                  eps_p=jnp.asarray(rng.uniform(0.0, 0.3, p.n))))
     compact = model if rows is None else dataclasses.replace(model, plastic_rows=rows)
     cand = int(np.sum(level > 1.0 - solid_lib.YIELD_MARGIN))
@@ -229,15 +238,9 @@ def test_batch_members_share_one_buffer_and_keep_the_switch(x64):
 
     from awj_jax.physics import solid as solid_lib
 
-    prep = prepare(parse_scene(solid_box_toml(n=24)))
+    prep, sy, S, _ = _tc4_box_and_unit_stresses(seed=2)
     model, mats = prep.built.model, prep.built.params.materials
     p = prep.built.particles
-    jc = solid_lib._gather(mats.jc(model.kinds), p.mat)
-    sy = np.asarray(strength.flow_stress(p.solid.eps_p, p.solid.eps_p * 0.0, p.solid.T, jc))
-    rng = np.random.default_rng(2)
-    S = rng.standard_normal((p.n, 4))
-    S[:, 3] = -S[:, 0] - S[:, 1]
-    S /= np.asarray(strength.von_mises(jnp.asarray(S)))[:, None]
     members = []
     for k in (40, 200):
         level = np.full(p.n, 0.5)
