@@ -70,16 +70,37 @@ def pressure_and_sound_speed(pressure_fn, rho, e, c_floor):
     return p, jnp.sqrt(jnp.maximum(c2, c_floor**2))
 
 
-def density_from_pressure(pressure_fn, p_target, e, rho_guess, c0, iterations=4):
-    """Invert p(rho, e) = p_target for rho by Newton iterations.
+def density_from_pressure(pressure_fn, p_target, e, rho0, c0, rho_guess=None, iterations=12):
+    """Invert p(rho, e) = p_target for rho: Newton iterations safeguarded by bisection.
 
-    Used for wall particles (Adami et al. 2012): their pressure is
-    extrapolated from the fluid, their density must be consistent with it.
-    ``c0`` bounds dp/drho from below so the iteration stays defined on the
-    flat cavitation branch. Shapes: all (N,).
+    Used for wall particles and rigid nodes (Adami et al. 2012): their pressure is extrapolated from
+    the fluid, their density must be consistent with it. Shapes: all (N,) (``rho0``, ``c0``: the
+    reference density and sound speed of each row's material).
+
+    Compression (p_target >= p(rho0, e)): the root lies in [rho0, rho_lin], rho_lin = rho0 + (p_target -
+    p(rho0, e)) / c0^2 the tangent at rho0, because every law here is convex in rho on that side
+    (Mie-Grueneisen, Tait, linear). Each iteration shrinks that bracket by the sign of p - p_target
+    and takes the Newton step if it stays inside, else the bisection. Plain Newton from rho_lin
+    overshoots into the Mie-Grueneisen denominator floor for water above about 1 GPa, and four
+    iterations were 0.3 % off at 0.7 GPa and 3.5 % off at 2.6 GPa, with a sound speed of the
+    resulting density up to 76x the water's.
+    Tension: plain Newton (the laws are linear in rho there: one step converges); ``c0`` bounds
+    dp/drho from below so the iteration stays defined on the flat cavitation branch.
+
+    rho_guess  (N,) starting point (None: rho_lin); clipped into the bracket. A guess near the root
+               (walls: the Shepard average of the fluid's density) saves the bisections.
     """
-    rho = rho_guess
+    p0 = pressure_fn(rho0, e)
+    rho_lin = rho0 + (p_target - p0) / c0**2
+    compression = p_target >= p0
+    lo = jnp.where(compression, rho0, -jnp.inf)
+    hi = jnp.where(compression, jnp.maximum(rho_lin, rho0), jnp.inf)
+    rho = rho_lin if rho_guess is None else jnp.where(compression, jnp.clip(rho_guess, lo, hi), rho_lin)
     for _ in range(iterations):
         p, dp = jax.jvp(lambda r: pressure_fn(r, e), (rho,), (jnp.ones_like(rho),))
-        rho = rho - (p - p_target) / jnp.maximum(dp, 0.1 * c0**2)
+        above = p > p_target
+        hi = jnp.where(compression & above, rho, hi)
+        lo = jnp.where(compression & ~above, rho, lo)
+        step = rho - (p - p_target) / jnp.maximum(dp, 0.1 * c0**2)
+        rho = jnp.where((step >= lo) & (step <= hi), step, 0.5 * (lo + hi))
     return rho

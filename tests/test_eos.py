@@ -60,6 +60,26 @@ def test_density_from_pressure_inverts_eos(x64):
     e = jnp.asarray([0.0, 10.0, 1e3, 1e4])
     f = table.pressure_fn(kinds, mat)
     p = f(rho, e)
-    back = eos.density_from_pressure(f, p, e, jnp.full(4, 1000.0), jnp.full(4, 1480.0), iterations=8)
+    back = eos.density_from_pressure(f, p, e, jnp.full(4, 1000.0), jnp.full(4, 1480.0))
     np.testing.assert_allclose(np.asarray(back), np.asarray(rho), rtol=1e-10)
     assert math.isfinite(float(back.sum()))
+
+
+@pytest.mark.parametrize("start", ["tangent", "0.85", "1.02"])
+def test_density_from_pressure_converges_for_water_at_gigapascals(x64, start):
+    """Water at 0.05-5.7 GPa (a grain's impact squeezes the water under it to a few GPa): from the tangent
+    at rho0, which lies past the Hugoniot denominator's floor above about 1 GPa, and from guesses 15 %
+    below and 2 % above the root, the inversion lands on the root to 1e-9. (Plain Newton from the
+    tangent, four iterations, the rule before: 0.3 % off at 0.7 GPa, 3.5 % at 2.6 GPa.)"""
+    n = 200
+    table, kinds = MaterialTable.build([W], jnp.float64), MaterialKinds.of([W])
+    f = table.pressure_fn(kinds, jnp.zeros(n, jnp.int32))
+    rho = jnp.linspace(1020.0, 1300.0, n)
+    e = jnp.zeros(n)
+    p = f(rho, e)
+    assert 0.04e9 < float(p[0]) and float(p[-1]) > 5.5e9
+    guess = None if start == "tangent" else float(start) * rho
+    back = eos.density_from_pressure(f, p, e, jnp.full(n, W.rho0), jnp.full(n, W.c0), guess)
+    err = np.abs(np.asarray(back) / np.asarray(rho) - 1.0)
+    print(f"start {start}: worst relative density error {err.max():.2e}")
+    assert err.max() < 1e-9

@@ -98,8 +98,8 @@ def test_uniform_stress_across_water_tc4_interface_is_in_equilibrium(x64):
     from awj_jax import eos
 
     f = built.materials.pressure_fn(built.model.kinds, p.mat)
-    rho = np.asarray(eos.density_from_pressure(f, jnp.full(p.n, p_target), p.e, jnp.asarray(rho),
-                                               built.materials.c0[p.mat]))
+    rho = np.asarray(eos.density_from_pressure(f, jnp.full(p.n, p_target), p.e, built.materials.rho0[p.mat],
+                                               built.materials.c0[p.mat], jnp.asarray(rho)))
     p = replace(p, rho=jnp.asarray(rho), mass=jnp.asarray(rho * 1e-8))
     nbrs = built.model.search.allocate(p.x)
     rates, q = compute_rates(built.model, built.params, p, nbrs.idx)

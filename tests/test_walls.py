@@ -1,6 +1,7 @@
 """Fixed wall particles hold a hydrostatic water column without leaking."""
 
 import numpy as np
+import pytest
 from scenes import block, scene_toml
 
 from awj_jax.config import parse_scene
@@ -50,3 +51,39 @@ def test_hydrostatic_column_on_wall(x64):
     assert abs(slope / (1000.0 * G) - 1.0) < 0.05
     assert abs(p_wall / (1000.0 * G * top) - 1.0) < 0.05
     assert int(state.particles.active.sum()) == state.particles.n
+
+
+def test_wall_density_matches_water_compressed_to_gigapascals(x64):
+    """Water held at rho = 1250 kg/m^3 (2.62 GPa, e = 0) over a wall: the wall rows that see the water
+    invert its EOS at the extrapolated pressure to the water's own density and sound speed (to 1e-9).
+    The inversion before (plain Newton from the tangent at rho0, four steps) gave these rows 1294 kg/m^3
+    and 9.5 km/s."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from awj_jax.physics import fluid
+    from awj_jax.scene import build
+
+    toml = scene_toml(block("water", (0.0, -2.0e-4), (5.0e-4, 0.0), role="wall"),
+                      block("water", (0.0, 0.0), (5.0e-4, 5.0e-4)),
+                      name="squeezed", lower=(0.0, -2.0e-4), upper=(5.0e-4, 7.0e-4), dx=5.0e-5, periodic_x=True,
+                      precision="float64", t_end=1.0e-6, chunk_steps=10, snapshots=0)
+    built = build(parse_scene(toml))
+    p = built.particles
+    p = dataclasses.replace(p, rho=jnp.where(p.wall, p.rho, 1250.0), e=jnp.zeros_like(p.e), v=jnp.zeros_like(p.v))
+    nbrs = built.model.search.allocate(p.x)
+    _, out = fluid.rates(built.model, built.params, p, nbrs.idx)
+    water = np.asarray(~out.wall)
+    y = np.asarray(out.x[:, 1])  # from the domain's lower edge: the wall's surface is at 2e-4
+    wall = np.asarray(out.wall) & (y > 2.0e-4 - 1.5 * built.model.h)  # rows with water in reach
+    p_water, c_water = float(np.asarray(out.p)[water][0]), float(np.asarray(out.c)[water][0])
+    assert p_water == pytest.approx(2.62e9, rel=0.01)
+    rho_w = np.asarray(out.rho)[wall]
+    # the step evaluates every row's sound speed from its density (integrate.finish): the same here
+    _, c = built.params.materials.pressure_and_sound_speed(built.model.kinds, out.mat, out.rho, out.e)
+    c_w = np.asarray(c)[wall]
+    print(f"water {p_water:.4g} Pa, c {c_water:.1f} m/s; wall rows: rho {rho_w.min():.6f}-{rho_w.max():.6f}, "
+          f"c {c_w.min():.1f}-{c_w.max():.1f} m/s")
+    np.testing.assert_allclose(rho_w, 1250.0, rtol=1e-9)
+    np.testing.assert_allclose(c_w, c_water, rtol=1e-8)

@@ -25,15 +25,15 @@ from awj_jax import eos as eos_lib
 
 
 def shepard(model, parts, pairs, fluid=None, accel=None, gravity=None):
-    """Row-local sums for boundary rows: (p_w, e_w, -v_avg_x, -v_avg_y), each (B,).
+    """Row-local sums for boundary rows: (p_w, e_w, -v_avg_x, -v_avg_y, rho_avg), each (B,).
 
     Boundary rows are walls and rigid nodes (``Particles.boundary``); they
     extrapolate from the particles that are not boundaries. ``fluid`` (N,)
     bool, if given, restricts rigid nodes to fluid partners (a grain meets
     the target through the contact force only). ``accel`` (N, 2) is the
     acceleration a_w of moving boundary rows (rigid nodes), ``gravity`` (2,) the body acceleration
-    [m/s^2] (None: none). Rows that are not
-    boundaries, or boundaries with nothing in reach, get zeros.
+    [m/s^2] (None: none). rho_avg = sum_f rho_f W_wf / sum_f W_wf only starts the inversion of the EOS
+    at p_w (:func:`apply`). Rows that are not boundaries, or boundaries with nothing in reach, get zeros.
     """
     boundary = parts.boundary
     w = model.kernel_fn.w(pairs.r2, model.h)
@@ -54,11 +54,15 @@ def shepard(model, parts, pairs, fluid=None, accel=None, gravity=None):
     return (num * inv,
             jnp.sum(pairs.gather(parts.e) * w, axis=1) * inv,
             -jnp.sum(pairs.gather(parts.v[:, 0]) * w, axis=1) * inv,
-            -jnp.sum(pairs.gather(parts.v[:, 1]) * w, axis=1) * inv)
+            -jnp.sum(pairs.gather(parts.v[:, 1]) * w, axis=1) * inv,
+            jnp.sum(pairs.gather(parts.rho) * w, axis=1) * inv)
 
 
-def apply(kinds, materials, parts, p_w, e_w, vx, vy):
+def apply(kinds, materials, parts, p_w, e_w, vx, vy, rho_avg):
     """Boundary particles with their extrapolated pressure and EOS-consistent density (kinds: Model.kinds).
+
+    The density inverts the row's EOS at p_w (:func:`~awj_jax.eos.density_from_pressure`), started
+    from rho_avg where the row has fluid in reach (rho_avg > 0).
 
     Returns (Particles, v_noslip (N, 2)) with v_noslip = 2 v_w - v_avg on boundary rows
     (v_w = 0 on fixed walls); other rows are unchanged.
@@ -66,8 +70,8 @@ def apply(kinds, materials, parts, p_w, e_w, vx, vy):
     mat = parts.mat
     rho0 = materials.rho0[mat]
     c0 = materials.c0[mat]
-    guess = rho0 * (1.0 + p_w / (rho0 * c0**2))
-    rho_w = eos_lib.density_from_pressure(materials.pressure_fn(kinds, mat), p_w, e_w, guess, c0)
+    guess = jnp.where(rho_avg > 0.0, rho_avg, rho0)
+    rho_w = eos_lib.density_from_pressure(materials.pressure_fn(kinds, mat), p_w, e_w, rho0, c0, guess)
     bnd = parts.boundary
     v_noslip = jnp.where(bnd[:, None], 2.0 * parts.v + jnp.stack([vx, vy], axis=-1), parts.v)
     parts = dataclasses.replace(parts, p=jnp.where(bnd, p_w, parts.p), rho=jnp.where(bnd, rho_w, parts.rho))
