@@ -113,7 +113,8 @@ def test_a_parameter_the_scene_does_not_use_is_an_error(path, msg):
         check_used(build(scene), path)
 
 
-# In CI (issue 15): 296 s alone on 2 cores at load 3, 2.3 GB
+# In CI (issue 15): 247 s alone on 2 cores beside a Monte Carlo run (12 iterations: 343 s; the loss is flat from
+# the third iteration on: 35.4, 0.66, 0.043, 0.0114, 0.0114, 0.0113), 2.3 GB
 def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     """A crater profile made with known TC4 constants; a fit of A, B, n started 30 % off. Each parameter is
     recovered within 2 %, or the Gauss-Newton covariance says the profile does not constrain it (relative
@@ -126,7 +127,7 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     true = {"jc_a": 1060e6, "jc_b": 1090e6, "jc_n": 0.884}
     cols = np.linspace(-6.4e-5, 6.4e-5, 9)
     spec = load(FitSpec, {
-        "name": "twin", "scene": "grain-impact-tc4", "optimizer": "lbfgs", "iterations": 12,
+        "name": "twin", "scene": "grain-impact-tc4", "optimizer": "lbfgs", "iterations": 6,
         "set": ["discretisation.dx=1.6e-5", "discretisation.precision=float64", "time.t_end=2.0e-7"],
         "parameters": [{"path": f"materials.ti6al4v.{k}", "lower": 0.3 * v, "upper": 3.0 * v, "initial": 1.3 * v}
                        for k, v in true.items()],
@@ -146,7 +147,7 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     fitted = {p.split(".")[-1]: v["fitted"] for p, v in res["parameters"].items()}
     std = {p.split(".")[-1]: v["std"] for p, v in res["parameters"].items()}
     print(f"loss {res['loss_initial']:.4g} -> {res['loss_final']:.4g} in {res['iterations']} iterations "
-          f"({res['stopped']})")
+          f"({res['stopped']}); history {np.round(res['history']['loss'], 5)}")
     recovered = []
     for k, v in true.items():
         err, rel_std = fitted[k] / v - 1.0, std[k] / fitted[k]
