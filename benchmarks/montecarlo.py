@@ -41,7 +41,7 @@ def summary(path: Path, cli_output: str = "", wall_s: float | None = None) -> di
              | {"n": int(mc["summary"]["n"][m][-1]), "per_seed": [float(v) for v in mc["metrics"][m][done, -1]]}
              for m in METRICS if m in mc["summary"].get("mean", {})}  # a file from before mass_detached lacks it
     rate = re.search(r"in ([\d.]+) s, ([\d.]+) M particle-steps/s", cli_output)
-    return {
+    rec = {
         "machine": machine_info(),
         "file": str(path),
         "scene": str(mc["attrs"].get("scene_name", path.stem)),
@@ -56,8 +56,31 @@ def summary(path: Path, cli_output: str = "", wall_s: float | None = None) -> di
         "final": stats,
         "run_wall_s": float(rate.group(1)) if rate else wall_s,
         "particle_steps_per_s": float(rate.group(2)) * 1e6 if rate else None,
-        "cli_output": cli_output.strip().splitlines()[-12:] if cli_output else [],
+        "cli_output": _report_lines(cli_output),
     }
+    from awj_jax.config import inflow_grains, parse_scene
+
+    if rec["seeds"] and inflow_grains(parse_scene(str(mc["attrs"]["scene_toml"]))):
+        from awj_jax.erosion import monte_carlo_rates
+
+        r = monte_carlo_rates(path)  # a fed scene: depth and removal rates after the first arrival, erosion ratio
+        rec["rates"] = {"t0_s": float(r["t0"]),
+                        "units": {"depth_rate": "m/s", "removal_rate": "kg/(m s)", "erosion_ratio": "1"}}
+        for key in ("depth_rate", "removal_rate", "erosion_ratio"):
+            rec["rates"][key] = {k: v[0] for k, v in r[f"{key}_summary"].items()} | {
+                "per_seed": [float(v) for v in r[key]]}
+    return rec
+
+
+def _report_lines(cli_output: str) -> list[str]:
+    """The CLI's closing report in ``cli_output`` (from its "seeds run" line to its "wrote" line; a log may
+    hold progress bars before it and a profiler's output after it), else its last 12 lines."""
+    lines = cli_output.replace("\r", "\n").strip().splitlines() if cli_output else []
+    first = next((i for i, ln in enumerate(lines) if " seeds run (" in ln), None)
+    if first is None:
+        return lines[-12:]
+    last = next((i for i in range(first, len(lines)) if lines[i].lstrip().startswith("wrote ")), len(lines) - 1)
+    return lines[first:last + 1]
 
 
 def write(path: Path, cli_output: str = "", wall_s: float | None = None, out_dir: Path = RESULTS) -> Path:

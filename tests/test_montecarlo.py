@@ -96,7 +96,11 @@ def test_benchmark_summary_of_a_monte_carlo_file(mc_run, tmp_path):
 
     _, out, _ = mc_run
     log = tmp_path / "log.txt"
-    log.write_text("tiny: 3 seeds run (0 already in x) in 12.5 s, 0.250 M particle-steps/s summed over the batch\n")
+    report = ["tiny: 3 seeds run (0 already in x) in 12.5 s, 0.250 M particle-steps/s summed over the batch",
+              "  depth          at t_end: mean 1 um", "  wrote x.h5, x_depth.png"]
+    # a log as /usr/bin/time -v leaves it: progress bars (carriage returns) before the report, its own after
+    log.write_text("monte carlo:  50%|#| 1.5/3 seeds\rmonte carlo: 100%|#| 3.0/3 seeds\n" + "\n".join(report)
+                   + "\n\tCommand being timed: \"awj montecarlo\"\n\tExit status: 0\n")
     target = bench.write(out, log.read_text(), out_dir=tmp_path / "res")
     rec = json.loads(target.read_text())
     mc = read_monte_carlo(out)
@@ -106,6 +110,8 @@ def test_benchmark_summary_of_a_monte_carlo_file(mc_run, tmp_path):
     assert rec["run_wall_s"] == 12.5 and rec["particle_steps_per_s"] == 2.5e5
     assert (tmp_path / "res" / f"{rec['scene']}_mean_profile.png").stat().st_size > 0
     assert rec["kerf_rule"] == KERF_RULE and "mass_detached" in rec["final"]
+    assert rec["cli_output"] == report
+    assert "rates" not in rec  # not a fed scene: no arrivals to take a rate after
 
 
 def test_a_file_of_another_kerf_rule_is_not_resumed(mc_run, tmp_path, capsys):
