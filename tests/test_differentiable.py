@@ -266,8 +266,8 @@ def test_gradients_are_finite_at_isotropic_stress_and_interfaces(x64):
 
 
 @pytest.mark.slow  # not in CI: at t_end = 1e-7 s the target is still elastic, so d(depth)/dA is round-off
-# (about -3e-16 m/Pa), and with per-step checkpoints one member's gradient is NaN (stop 27; with
-# checkpoint="none" it is finite but needs about 19 GB). It needs a longer run, past the first plastic impact.
+# (about -4e-16 m/Pa). It needs a longer run, past the first plastic impact. Member 0's NaN gradient (stop 27:
+# its padding node row in contact.forces) is gone since stop 28: -5.49e-16, its value alone; 168 s, passes.
 def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
     """d(mean kerf depth over two random layouts)/d(A): one vmapped ensemble against each member alone."""
     from awj_jax.differentiable import ensemble_rollout_fn
