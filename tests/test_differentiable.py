@@ -32,41 +32,61 @@ def short_taylor_bar(t_end=4.0e-5):
     return scene
 
 
-def jacobian_vs_fd(f, p0, paths, dts):
+def forward(f, paths):
+    """(jit(f), its checked output at the scene's parameters with adaptive steps). The adaptive run is a replay
+    of an all-adaptive sequence (every dt <= 0) with ``paths`` set as :func:`jacobian_vs_fd` sets them (a leaf
+    set by set_params is a strongly typed array, and so is the numpy sequence; a weakly typed one, as from
+    jnp.full(n, -1.0), compiles again), so it is the very program that the replays reuse: one compile
+    instead of two."""
+    fj = jax.jit(f)
+    p0 = f.built.params
+    start = set_params(p0, {q: float(get_param(p0, q)) for q in paths})
+    return fj, checked(fj(start, np.full(int(np.prod(f.lengths)), -1.0)))
+
+
+def jacobian_vs_fd(fj, f, stack, p0, paths, dts):
     """(J by forward mode (Q, P), central differences (S, Q, P) at the S = len(REL_STEPS) steps, values (Q,))
-    of f's stacked outputs.
+    of ``stack(f(params, dts))``, the stacked outputs; ``fj`` is :func:`forward`'s jit(f), which runs the
+    differences. J and the differences are per relative change of each parameter, |theta_k| d y_q / d theta_k,
+    so that the floors below compare columns of different units (Pa, m/s, 1) on one scale; with raw units a
+    Pa column sat 1e7 below a m/s one and was never checked.
 
     A column is differenced at REL_STEPS[0], and at each next step only while some output of it disagrees
     with J by more than TOLERANCE (the steps not taken are NaN): a step that straddles a kink (1e-6 on the
     short cut) or one so small that the run's round-off shows (1e-8) gives a wrong difference, and a wrong
     derivative disagrees at every step."""
-    theta0 = jnp.asarray([float(get_param(p0, q)) for q in paths])
+    theta0 = np.asarray([float(get_param(p0, q)) for q in paths])
 
-    def g(theta):
-        return f(set_params(p0, dict(zip(paths, theta))), dts)
+    def at(theta):
+        return set_params(p0, dict(zip(paths, theta)))
 
-    jg = jax.jit(g)
-    J = np.asarray(jax.jit(jax.jacfwd(g))(theta0))
+    def value(theta):
+        return np.asarray(stack(fj(at(theta), dts)))
+
+    theta_abs = np.abs(theta0)
+    J = np.asarray(jax.jit(jax.jacfwd(lambda theta: stack(f(at(theta), dts))))(jnp.asarray(theta0)))
     fd = np.full((len(REL_STEPS),) + J.shape, np.nan)
     for k in range(len(paths)):
         for i, rel in enumerate(REL_STEPS):
             e = np.zeros(len(paths))
-            e[k] = rel * float(theta0[k])
-            fd[i, :, k] = (np.asarray(jg(theta0 + e)) - np.asarray(jg(theta0 - e))) / (2.0 * e[k])
+            e[k] = rel * theta0[k]
+            fd[i, :, k] = (value(theta0 + e) - value(theta0 - e)) / (2.0 * e[k])
             with np.errstate(divide="ignore", invalid="ignore"):
                 off = np.nanmin(np.abs(J[:, k] / fd[: i + 1, :, k] - 1.0), axis=0) > TOLERANCE
-            if not np.any(off & (np.abs(J[:, k]) > 1e-3 * np.abs(J).max(axis=1))):
+            if not np.any(off & (np.abs(J[:, k] * theta_abs[k]) > 1e-3 * np.abs(J * theta_abs).max(axis=1))):
                 break
             if i + 1 < len(REL_STEPS):
                 print(f"  d / d {paths[k]}: {int(np.sum(off))} output(s) differenced again at {REL_STEPS[i + 1]:g}")
-    return J, fd, np.asarray(jg(theta0))
+    return J * theta_abs, fd * theta_abs, value(theta0)
 
 
 def assert_close(J, fd, names, paths, floor=0.0):
     """Entry by entry, where the entry is above ``floor`` x its row's largest: |J - FD| <= TOLERANCE |FD| for
-    the central difference FD of one of the steps taken (:func:`jacobian_vs_fd`)."""
+    the central difference FD of one of the steps taken (:func:`jacobian_vs_fd`). Every parameter must have
+    at least one entry above the floor: a column that is never compared checks nothing."""
     assert np.all(np.isfinite(J)) and np.all(np.isfinite(fd[0])), "a derivative or a difference is not finite"
     worst = 0.0
+    compared = np.zeros(J.shape[1], dtype=int)
     for q in range(J.shape[0]):
         scale = np.nanmax(np.abs(fd[0, q]))
         for k in range(J.shape[1]):
@@ -77,9 +97,12 @@ def assert_close(J, fd, names, paths, floor=0.0):
             i = int(np.nanargmin(rels))
             rel = float(rels[i])
             worst = max(worst, rel)
-            print(f"  d {names[q]} / d {paths[k]}: AD {J[q, k]:+.8e}  FD {fd[i, q, k]:+.8e} (step {REL_STEPS[i]:g})"
+            print(f"  d {names[q]} / d ln {paths[k]}: AD {J[q, k]:+.8e}  FD {fd[i, q, k]:+.8e} (step {REL_STEPS[i]:g})"
                   f"  rel {rel:.1e}")
             assert rel < TOLERANCE, (names[q], paths[k], J[q, k], fd[:, q, k])
+            compared[k] += 1
+    print("  entries compared per parameter: " + ", ".join(f"{p} {n}" for p, n in zip(paths, compared)))
+    assert np.all(compared > 0), [p for p, n in zip(paths, compared) if n == 0]
     return worst
 
 
@@ -92,19 +115,18 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
            "profile": ob.bar_radius_at(scene, heights), "kinetic": ob.energy("kinetic")}
     f = rollout_fn(scene, obs, checkpoint="step")
     p0 = f.built.params
-    out = checked(jax.jit(f)(p0))
+    paths = [f"materials.copper-ofhc.{k}" for k in ("jc_a", "jc_b", "jc_n", "jc_c", "jc_m")]
+    fj, out = forward(f, paths)
     ke = float(out["kinetic"])
     ke0 = 0.5 * float(np.sum(np.asarray(f.built.particles.mass))) * 146.0**2
     print(f"bar at t_end: length {1e3 * float(out['length']):.3f} mm, face {1e3 * float(out['face']):.3f} mm, "
           f"kinetic energy left {ke / ke0:.2e}, {int(out['steps'])} steps")
     assert ke / ke0 < 0.01  # at rest
-    paths = [f"materials.copper-ofhc.{k}" for k in ("jc_a", "jc_b", "jc_n", "jc_c", "jc_m")]
 
-    def stacked(p, dts):
-        o = f(p, dts)
+    def stacked(o):
         return jnp.concatenate([o["length"][None], o["face"][None], o["profile"]])
 
-    J, fd, values = jacobian_vs_fd(stacked, p0, paths, out["dt"])
+    J, fd, values = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     assert np.all(np.isfinite(J))
     names = ["length", "face"] + [f"r({1e3 * z:g} mm)" for z in heights]
     assert_close(J, fd, names, paths, floor=1e-3)
@@ -191,16 +213,15 @@ def test_crater_gradients_match_finite_differences(x64):
     scene = crater_scene()
     f = rollout_fn(scene, _crater_observables(scene), checkpoint="none")
     p0 = f.built.params
-    out = checked(jax.jit(f)(p0))
+    paths = [f"materials.ti6al4v.{k}" for k in ("jc_a", "jc_b", "jc_c")]
+    fj, out = forward(f, paths)
     print(f"crater depth {1e6 * float(out['depth']):.3f} um after {int(out['steps'])} steps")
     assert float(out["depth"]) > 1e-6
-    paths = [f"materials.ti6al4v.{k}" for k in ("jc_a", "jc_b", "jc_c")]
 
-    def stacked(p, dts):
-        o = f(p, dts)
+    def stacked(o):
         return jnp.concatenate([o["profile"], o["depth"][None]])
 
-    J, fd, _ = jacobian_vs_fd(stacked, p0, paths, out["dt"])
+    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     names = [f"y({1e6 * c:+.0f} um)" for c in CRATER_COLUMNS] + ["depth"]
     assert_close(J, fd, names, paths, floor=1e-3)
     assert J[-1, 0] < 0.0  # a stronger target: a shallower crater
@@ -220,14 +241,13 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
 
     f = rollout_fn(scene, _crater_observables(scene, weight), checkpoint="none")
     p0 = f.built.params
-    out = checked(jax.jit(f)(p0))
     paths = ["materials.ti6al4v.jc_d1", "materials.ti6al4v.jc_d2"]
+    fj, out = forward(f, paths)
 
-    def stacked(p, dts):
-        o = f(p, dts)
+    def stacked(o):
         return jnp.concatenate([o["profile"], o["depth"][None]])
 
-    J, fd, _ = jacobian_vs_fd(stacked, p0, paths, out["dt"])
+    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     names = [f"y({1e6 * c:+.0f} um)" for c in CRATER_COLUMNS] + ["depth"]
     assert np.abs(J).max() > 0.0
     assert_close(J, fd, names, paths, floor=1e-2)
@@ -235,15 +255,17 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
 
 # In CI (issue 15): 200 s alone on 2 cores at load 3, 2.3 GB
 def test_short_cut_kerf_gradient_matches_finite_differences(x64):
-    """d(smooth kerf profile)/d(TC4 A, jet speed) of the default cutting scene, coarse and short."""
+    """d(smooth kerf profile)/d(TC4 A, jet speed) of the default cutting scene, coarse and short. By t_end the
+    water hammer has made about 190 target particles yield, so d/dA is that of a plastic dent (about a fifth
+    of d/d ln v_jet under the jet)."""
     scene, _ = load_scene("cutting", ["discretisation.dx=2e-5", "discretisation.precision=float64",
                                       "time.t_end=1.2e-7"])
     cols = np.linspace(-2.0e-4, 2.0e-4, 9) + 4.5e-4
     f = rollout_fn(scene, {"profile": ob.surface_profile_smooth(scene, cols)}, checkpoint="none")
     p0 = f.built.params
-    out = checked(jax.jit(f)(p0))
     paths = ["materials.ti6al4v.jc_a", "blocks.jet.velocity[1]"]
-    J, fd, values = jacobian_vs_fd(lambda p, dts: f(p, dts)["profile"], p0, paths, out["dt"])
+    fj, out = forward(f, paths)
+    J, fd, values = jacobian_vs_fd(fj, f, lambda o: o["profile"], p0, paths, out["dt"])
     names = [f"y({1e6 * (c - 4.5e-4):+.0f} um)" for c in cols]
     assert_close(J, fd, names, paths, floor=1e-2)
     assert np.abs(J[:, 1]).max() > 0.0

@@ -113,12 +113,15 @@ def test_a_parameter_the_scene_does_not_use_is_an_error(path, msg):
         check_used(build(scene), path)
 
 
-# In CI (issue 15): 247 s alone on 2 cores beside a Monte Carlo run (12 iterations: 343 s; the loss is flat from
-# the third iteration on: 35.4, 0.66, 0.043, 0.0114, 0.0114, 0.0113), 2.3 GB
+# In CI (issue 15): 247 s alone on 2 cores beside a Monte Carlo run with 6 iterations (12: 343 s; the loss is
+# flat from the fourth on: 35.4, 0.66, 0.043, 0.0114, 0.0114, 0.0113), so 4 are run; 2.3 GB
 def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     """A crater profile made with known TC4 constants; a fit of A, B, n started 30 % off. Each parameter is
     recovered within 2 %, or the Gauss-Newton covariance says the profile does not constrain it (relative
-    standard deviation above 2 % at the sigma of the data); the loss falls to the level of the data."""
+    standard deviation above 2 % at the sigma of the data); the combination of ln A, ln B, ln n that the
+    profile constrains best (the top eigenvector of the Fisher matrix in ln theta: here ln A to 0.998, known to
+    2.8 % at the data's sigma, the next combination to 114 %; it starts 25 % off) is recovered within 2 %
+    (0.33 %); the loss falls to the level of the data."""
     from awj_jax.fitting.problem import FitProblem
     from awj_jax.fitting.run import run_fit
     from awj_jax.fitting.spec import FitSpec
@@ -127,7 +130,7 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     true = {"jc_a": 1060e6, "jc_b": 1090e6, "jc_n": 0.884}
     cols = np.linspace(-6.4e-5, 6.4e-5, 9)
     spec = load(FitSpec, {
-        "name": "twin", "scene": "grain-impact-tc4", "optimizer": "lbfgs", "iterations": 6,
+        "name": "twin", "scene": "grain-impact-tc4", "optimizer": "lbfgs", "iterations": 4,
         "set": ["discretisation.dx=1.6e-5", "discretisation.precision=float64", "time.t_end=2.0e-7"],
         "parameters": [{"path": f"materials.ti6al4v.{k}", "lower": 0.3 * v, "upper": 3.0 * v, "initial": 1.3 * v}
                        for k, v in true.items()],
@@ -157,6 +160,19 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
         if abs(err) < 0.02:
             recovered.append(k)
     print(f"  recovered within 2 %: {recovered}; correlation {np.round(res['uncertainty']['correlation'], 3)}")
+    # the best-constrained combination, in ln theta: F = S^-1 (J^T J) S^-1 with S = d ln theta / du
+    unc = res["uncertainty"]
+    lam, vec = np.asarray(unc["jtj_eigenvalues"]), np.asarray(unc["jtj_eigenvectors_u"])
+    theta_fit = np.array([fitted[k] for k in true])
+    u_fit = problem.space.u(theta_fit)
+    s = np.asarray(problem.space.dtheta_du(u_fit)) / theta_fit
+    fisher = (vec * lam) @ vec.T / np.outer(s, s)
+    f_lam, f_vec = np.linalg.eigh(fisher)
+    w = f_vec[:, -1]
+    err = float(w @ np.log(theta_fit / np.array(list(true.values()))))
+    print(f"  best-constrained combination {np.round(w, 3)} . ln(A, B, n): error {100 * err:+.3f} %, "
+          f"standard deviation {100 / np.sqrt(f_lam[-1]):.3f} % (next {100 / np.sqrt(max(f_lam[-2], 1e-300)):.3g} %)")
+    assert abs(err) < 0.02
     assert res["loss_final"] < 1e-3 * res["loss_initial"]
     assert res["loss_final"] < 0.5 * len(cols)  # the profile is matched to within its sigma
     for suffix in (".h5", ".json", "_loss.png", "_data.png"):

@@ -242,6 +242,7 @@ class FitProblem:
                 "prior_vg": jax.jit(jax.value_and_grad(prior)),
                 "res": jax.jit(lambda u, vals: self._data_residuals(u, vals)[0]),
                 "jac": jax.jit(jax.jacfwd(lambda u, vals: self._data_residuals(u, vals)[0])),
+                "jac_res": jax.jit(jax.jacfwd(lambda u, vals: (self._data_residuals(u, vals)[0],) * 2, has_aux=True)),
                 "prior_res": jax.jit(self._prior_residuals), "prior_jac": jax.jit(jax.jacfwd(self._prior_residuals)),
                 "pred": jax.jit(lambda u, vals: self.rollout(self._params_at(u, vals)))}
 
@@ -288,6 +289,20 @@ class FitProblem:
         c = self._compiled
         rows = [np.asarray(c["jac"](jnp.asarray(u), jnp.asarray(v)))[m > 0] for v, m in zip(values, masks)]
         return np.concatenate(rows + [np.asarray(c["prior_jac"](jnp.asarray(u))).reshape(-1, len(self.paths))])
+
+    def jacobian_and_residuals(self, u):
+        """((R, P) d residuals / du, (R,) residuals) at u from one compiled program (forward mode carries the
+        residuals along): what the covariance needs, for one compile where jacobian and residuals take two."""
+        _, values, _, masks = self._layout
+        c = self._compiled
+        js, rs = [], []
+        for v, m in zip(values, masks):
+            j, r = c["jac_res"](jnp.asarray(u), jnp.asarray(v))
+            js.append(np.asarray(j)[m > 0])
+            rs.append(np.asarray(r)[m > 0])
+        js.append(np.asarray(c["prior_jac"](jnp.asarray(u))).reshape(-1, len(self.paths)))
+        rs.append(np.asarray(c["prior_res"](jnp.asarray(u))))
+        return np.concatenate(js), np.concatenate(rs)
 
     def predictions(self, u):
         """Predicted value of every datum, per experiment: [[array per datum] per experiment]."""

@@ -44,8 +44,7 @@ def run_fit(fit, overrides=(), out: str | Path | None = None, progress: bool = T
     if bar is not None:
         bar.close()
     interrupted = hist.stopped == "interrupted"
-    unc = None if interrupted else gauss_newton(problem.jacobian(u_best), problem.residuals(u_best), u_best,
-                                                 problem.space)
+    unc = None if interrupted else gauss_newton(*problem.jacobian_and_residuals(u_best), u_best, problem.space)
     preds = {"initial": problem.predictions(problem.u0), "fitted": problem.predictions(u_best)}
     result = report.result_dict(problem, u_best, hist, unc, preds)
     files = [report.write_hdf5(stem.with_suffix(".h5"), result), report.write_json(stem.with_suffix(".json"), result)]
