@@ -287,9 +287,11 @@ def test_gradients_are_finite_at_isotropic_stress_and_interfaces(x64):
     assert any(np.any(np.asarray(a) != 0.0) for a in leaves)
 
 
-@pytest.mark.slow  # not in CI: at t_end = 1e-7 s the target is still elastic, so d(depth)/dA is round-off
-# (about -4e-16 m/Pa). It needs a longer run, past the first plastic impact. Member 0's NaN gradient (stop 27:
-# its padding node row in contact.forces) is gone since stop 28: -5.49e-16, its value alone; 168 s, passes.
+@pytest.mark.slow  # 168 s on 2 cores (stop 28), kept out of CI for its time. d(depth)/dA is physical, not
+# round-off as stops 27-28 said: at t_end = 1e-7 s 55 target
+# particles of seed 1 have yielded, and -5.49e-16 m/Pa is -0.58 um per relative change of A; the short-cut
+# check above confirms d/dA of this scene against finite differences at 1.2e-7 s. Member 0's NaN gradient
+# (stop 27: its padding node row in contact.forces) is gone since stop 28.
 def test_monte_carlo_gradient_is_the_mean_of_the_members_gradients(x64):
     """d(mean kerf depth over two random layouts)/d(A): one vmapped ensemble against each member alone."""
     from awj_jax.differentiable import ensemble_rollout_fn
