@@ -141,11 +141,14 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     def write_profile(y):
         csv.write_text("x [um],y [um]\n" + "".join(f"{1e6 * c:.6f},{1e6 * v:.9f}\n" for c, v in zip(cols, y)))
 
-    write_profile(np.zeros_like(cols))  # placeholder, to load the problem once and make the twin's data
-    probe = FitProblem.load(spec, tmp_path)
-    u_true = probe.space.u(np.array(list(true.values())))
-    write_profile(probe.predictions(u_true)[0][0])
-    problem = FitProblem.load(spec, tmp_path, plan=probe.plan)
+    write_profile(np.zeros_like(cols))  # placeholder, to load the problem and make the twin's data with it
+    problem = FitProblem.load(spec, tmp_path)
+    u_true = problem.space.u(np.array(list(true.values())))
+    twin = problem.predictions(u_true)[0][0]
+    write_profile(twin)
+    problem.set_measured(0, 0, twin)  # the data are an argument of the compiled programs: nothing recompiles
+    with pytest.raises(ValueError, match=r"experiments\[0\]\.data\[0\]"):
+        problem.set_measured(0, 0, twin[:3])
     res = run_fit(spec, out=tmp_path / "out" / "twin", progress=False, problem=problem, base=tmp_path)
     fitted = {p.split(".")[-1]: v["fitted"] for p, v in res["parameters"].items()}
     std = {p.split(".")[-1]: v["std"] for p, v in res["parameters"].items()}

@@ -206,16 +206,36 @@ class FitProblem:
         values.update({p: vals[k] for k, p in enumerate(exp_paths)})
         return set_params(self.built.params, values)
 
-    def _data_residuals(self, u, vals):
+    def _data(self):
+        """The measured values, one array per datum in ``_layout`` order: an argument of the compiled programs,
+        so that new data (:meth:`set_measured`) run without compiling again."""
+        return tuple(jnp.asarray(self.measured[i][j].value) for i, j in self._layout[2])
+
+    def _residuals_of(self, out, data):
+        """(R_data,) residuals sqrt(w) (predicted - measured) / sigma of every datum, from a rollout's ``out``."""
+        parts = []
+        for (i, j), value in zip(self._layout[2], data):
+            m: Measured = self.measured[i][j]
+            w = self.spec.experiments[i].data[j].weight
+            parts.append(jnp.sqrt(w) * (jnp.ravel(out[f"{i}:{j}"]) - jnp.ravel(value)) / m.sigma)
+        return jnp.concatenate(parts)
+
+    def _data_residuals(self, u, vals, data):
         """(R_data,) residuals of every datum of every experiment, with the parameters of one experiment
         (``vals`` (K,)), and the rollout's output (its flags)."""
         out = self.rollout(self._params_at(u, vals))
-        parts = []
-        for i, j in self._layout[2]:
-            m: Measured = self.measured[i][j]
-            w = self.spec.experiments[i].data[j].weight
-            parts.append(jnp.sqrt(w) * (jnp.ravel(out[f"{i}:{j}"]) - jnp.ravel(jnp.asarray(m.value))) / m.sigma)
-        return jnp.concatenate(parts), {k: out[k] for k in ("overflow", "incomplete", "time")}
+        return self._residuals_of(out, data), {k: out[k] for k in ("overflow", "incomplete", "time")}
+
+    def set_measured(self, experiment: int, datum: int, value) -> None:
+        """Replace the measured values of one datum (same shape; its sigma and coordinate stay). The compiled
+        programs take the data as an argument, so the next loss or gradient does not compile again (an
+        identical-twin study makes its data with :meth:`predictions` of the same problem)."""
+        m = self.measured[experiment][datum]
+        value = np.asarray(value, float)
+        if value.shape != np.shape(m.value) or not np.all(np.isfinite(value)):
+            raise ValueError(f"experiments[{experiment}].data[{datum}]: {value.shape} values (finite) are needed "
+                             f"in place of {np.shape(m.value)}")
+        self.measured[experiment][datum] = dataclasses.replace(m, value=value)
 
     def _prior_residuals(self, u):
         theta = self.space.theta(jnp.asarray(u))
@@ -230,21 +250,32 @@ class FitProblem:
 
     @functools.cached_property
     def _compiled(self):
-        def loss_e(u, vals, mask):
-            r, flags = self._data_residuals(u, vals)
+        """The compiled programs: the loss and gradient (reverse mode), the residual Jacobian with the residuals
+        (forward mode) and the plain rollout ``pred``, whose output also gives the loss and the residuals on
+        the host (so a fit compiles three rollouts, not five)."""
+        def loss_e(u, vals, mask, data):
+            r, flags = self._data_residuals(u, vals, data)
             return 0.5 * jnp.sum(mask * r * r), flags
 
         def prior(u):
             r = self._prior_residuals(u)
             return 0.5 * jnp.sum(r * r)
 
-        return {"vg": jax.jit(jax.value_and_grad(loss_e, has_aux=True)), "v": jax.jit(loss_e),
+        def res_twice(u, vals, data):
+            r = self._data_residuals(u, vals, data)[0]
+            return r, r
+
+        return {"vg": jax.jit(jax.value_and_grad(loss_e, has_aux=True)),
                 "prior_vg": jax.jit(jax.value_and_grad(prior)),
-                "res": jax.jit(lambda u, vals: self._data_residuals(u, vals)[0]),
-                "jac": jax.jit(jax.jacfwd(lambda u, vals: self._data_residuals(u, vals)[0])),
-                "jac_res": jax.jit(jax.jacfwd(lambda u, vals: (self._data_residuals(u, vals)[0],) * 2, has_aux=True)),
+                "jac_res": jax.jit(jax.jacfwd(res_twice, has_aux=True)),
                 "prior_res": jax.jit(self._prior_residuals), "prior_jac": jax.jit(jax.jacfwd(self._prior_residuals)),
                 "pred": jax.jit(lambda u, vals: self.rollout(self._params_at(u, vals)))}
+
+    def _predicted(self, u, vals):
+        """The rollout's output for one experiment (``pred``), checked."""
+        o = self._compiled["pred"](jnp.asarray(u), jnp.asarray(vals))
+        self._check({k: o[k] for k in ("overflow", "incomplete", "time")})
+        return o
 
     def _check(self, flags):
         from awj_jax.differentiable import checked
@@ -255,22 +286,22 @@ class FitProblem:
         """(loss, gradient (P,)) at u, summed over the experiments (host)."""
         _, values, _, masks = self._layout
         c = self._compiled
+        data = self._data()
         total, grad = c["prior_vg"](jnp.asarray(u))
         for vals, mask in zip(values, masks):
-            (v, flags), g = c["vg"](jnp.asarray(u), jnp.asarray(vals), jnp.asarray(mask))
+            (v, flags), g = c["vg"](jnp.asarray(u), jnp.asarray(vals), jnp.asarray(mask), data)
             self._check(flags)
             total, grad = total + v, grad + g
         return total, grad
 
     def value(self, u):
-        """Loss at u (host): forward runs only."""
+        """Loss at u (host): forward runs only (``pred``, with the residuals summed on the host)."""
         _, values, _, masks = self._layout
-        c = self._compiled
-        total = c["prior_vg"](jnp.asarray(u))[0]
+        total = float(self._compiled["prior_vg"](jnp.asarray(u))[0])
+        data = self._data()
         for vals, mask in zip(values, masks):
-            v, flags = c["v"](jnp.asarray(u), jnp.asarray(vals), jnp.asarray(mask))
-            self._check(flags)
-            total = total + v
+            r = np.asarray(self._residuals_of(self._predicted(u, vals), data))
+            total += 0.5 * float(np.sum(mask * r * r))
         return total
 
     def loss(self, u):
@@ -279,25 +310,23 @@ class FitProblem:
     def residuals(self, u):
         """(R,) residuals at u: each experiment's own data, then the priors (host)."""
         _, values, _, masks = self._layout
-        c = self._compiled
-        rows = [np.asarray(c["res"](jnp.asarray(u), jnp.asarray(v)))[m > 0] for v, m in zip(values, masks)]
-        return np.concatenate(rows + [np.asarray(c["prior_res"](jnp.asarray(u)))])
+        data = self._data()
+        rows = [np.asarray(self._residuals_of(self._predicted(u, v), data))[m > 0] for v, m in zip(values, masks)]
+        return np.concatenate(rows + [np.asarray(self._compiled["prior_res"](jnp.asarray(u)))])
 
     def jacobian(self, u):
-        """(R, P) d residuals / du at u by forward mode (one compiled jacfwd, run per experiment)."""
-        _, values, _, masks = self._layout
-        c = self._compiled
-        rows = [np.asarray(c["jac"](jnp.asarray(u), jnp.asarray(v)))[m > 0] for v, m in zip(values, masks)]
-        return np.concatenate(rows + [np.asarray(c["prior_jac"](jnp.asarray(u))).reshape(-1, len(self.paths))])
+        """(R, P) d residuals / du at u by forward mode (:meth:`jacobian_and_residuals`)."""
+        return self.jacobian_and_residuals(u)[0]
 
     def jacobian_and_residuals(self, u):
-        """((R, P) d residuals / du, (R,) residuals) at u from one compiled program (forward mode carries the
-        residuals along): what the covariance needs, for one compile where jacobian and residuals take two."""
+        """((R, P) d residuals / du, (R,) residuals) at u from one compiled forward-mode program (it carries the
+        residuals along), run per experiment; then the priors'."""
         _, values, _, masks = self._layout
         c = self._compiled
+        data = self._data()
         js, rs = [], []
         for v, m in zip(values, masks):
-            j, r = c["jac_res"](jnp.asarray(u), jnp.asarray(v))
+            j, r = c["jac_res"](jnp.asarray(u), jnp.asarray(v), data)
             js.append(np.asarray(j)[m > 0])
             rs.append(np.asarray(r)[m > 0])
         js.append(np.asarray(c["prior_jac"](jnp.asarray(u))).reshape(-1, len(self.paths)))
@@ -309,8 +338,7 @@ class FitProblem:
         _, values, _, _ = self._layout
         out = []
         for i, e in enumerate(self.spec.experiments):
-            o = self._compiled["pred"](jnp.asarray(u), jnp.asarray(values[i]))
-            self._check({k: o[k] for k in ("overflow", "incomplete", "time")})
+            o = self._predicted(u, values[i])
             out.append([np.asarray(o[f"{i}:{j}"]) for j in range(len(e.data))])
         return out
 

@@ -1,7 +1,7 @@
 """Parameter uncertainty of a fit: the Gauss-Newton (Laplace) covariance from the residual Jacobian.
 
 With residuals r(u) (R,) scaled by the measurement sigmas and J = dr/du (R, P) from ``jax.jacfwd`` at the
-optimum (:meth:`awj_jax.fitting.problem.FitProblem.jacobian`), the curvature of the loss 1/2 |r|^2 is
+optimum (:meth:`awj_jax.fitting.problem.FitProblem.jacobian_and_residuals`), the curvature of the loss 1/2 |r|^2 is
 approximated by J^T J, and
 
     Cov_u = (J^T J)^-1,     Cov_theta = D Cov_u D,   D = diag(dtheta/du),
