@@ -106,7 +106,7 @@ def assert_close(J, fd, names, paths, floor=0.0):
     return worst
 
 
-# In CI (issue 15): 157 s alone on 2 cores at load 3, 1.8 GB
+# In CI (issue 15): 118 s in the suite on 2 cores (stop 29's clean-clone run), 1.8 GB
 def test_taylor_bar_gradients_match_finite_differences(x64):
     """d(final length, face diameter, radius profile)/d(A, B, n, C, m) of a coarse bar run to rest."""
     scene = short_taylor_bar()
@@ -207,7 +207,7 @@ def _crater_observables(scene, weight=None):
             "depth": ob.crater_depth(scene, cols, weight=weight)}
 
 
-# In CI (issue 15): 125 s alone on 2 cores at load 3, 1.9 GB
+# In CI (issue 15): 99 s in the suite on 2 cores (stop 29's clean-clone run), 1.9 GB
 def test_crater_gradients_match_finite_differences(x64):
     """d(crater profile, depth)/d(A, B, C) of a grain impact into TC4 (plain damage model)."""
     scene = crater_scene()
@@ -227,7 +227,7 @@ def test_crater_gradients_match_finite_differences(x64):
     assert J[-1, 0] < 0.0  # a stronger target: a shallower crater
 
 
-# In CI (issue 15): 97 s alone on 2 cores at load 3, 2.0 GB
+# In CI (issue 15): 83 s in the suite on 2 cores (stop 29's clean-clone run), 2.0 GB
 def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     """With numerics.damage_band the damage constants act smoothly: d(crater)/d(D1, D2) against finite
     differences; the plain model's derivative is zero (failure is a switch)."""
@@ -253,7 +253,7 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     assert_close(J, fd, names, paths, floor=1e-2)
 
 
-# In CI (issue 15): 200 s alone on 2 cores at load 3, 2.3 GB
+# In CI (issue 15): 171 s in the suite on 2 cores (stop 29's clean-clone run), 2.3 GB
 def test_short_cut_kerf_gradient_matches_finite_differences(x64):
     """d(smooth kerf profile)/d(TC4 A, jet speed) of the default cutting scene, coarse and short. By t_end the
     water hammer has made about 190 target particles yield, so d/dA is that of a plastic dent (about a fifth

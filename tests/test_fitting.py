@@ -113,8 +113,9 @@ def test_a_parameter_the_scene_does_not_use_is_an_error(path, msg):
         check_used(build(scene), path)
 
 
-# In CI (issue 15): 247 s alone on 2 cores beside a Monte Carlo run with 6 iterations (12: 343 s; the loss is
-# flat from the fourth on: 35.4, 0.66, 0.043, 0.0114, 0.0114, 0.0113), so 4 are run; 2.3 GB
+# In CI (issue 15): 193 s in the suite on 2 cores (stop 29's clean-clone run; 224 s with a second load of the
+# problem and five compiled rollouts instead of three). 4 iterations: the loss is flat from the fourth on
+# (35.4, 0.66, 0.043, 0.0114, 0.0114, 0.0113 with 6); 2.3 GB
 def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     """A crater profile made with known TC4 constants; a fit of A, B, n started 30 % off. Each parameter is
     recovered within 2 %, or the Gauss-Newton covariance says the profile does not constrain it (relative
