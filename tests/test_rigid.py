@@ -148,9 +148,10 @@ def test_grad_of_grain_position_matches_finite_differences(x64):
         st, _, _ = integrate.scan_steps(model, mats, st, nb0, 30, checkpoint=True)
         return st.bodies.X[0, 1]
 
-    g = jax.grad(final_y)(50.0)
+    g = jax.jit(jax.grad(final_y))(50.0)
     eps = 1e-3
-    fd = (final_y(50.0 + eps) - final_y(50.0 - eps)) / (2 * eps)
+    y = jax.jit(final_y)  # one compile for both sides of the difference
+    fd = (y(50.0 + eps) - y(50.0 - eps)) / (2 * eps)
     print(f"dy/dV autodiff {float(g):.10e}, central FD {float(fd):.10e}")
     assert np.isfinite(float(g)) and float(g) < 0.0
     assert abs(float(g) / float(fd) - 1.0) < 1e-6
