@@ -52,9 +52,10 @@ def test_grad_of_short_rollout_is_finite_and_matches_finite_differences(x64):
         return 0.5 * jnp.sum(st.particles.mass * jnp.sum(st.particles.v**2, axis=-1))
 
     c0 = 1480.0
-    g = jax.grad(kinetic)(c0)
+    g = jax.jit(jax.grad(kinetic))(c0)
     eps = 1e-3
-    fd = (kinetic(c0 + eps) - kinetic(c0 - eps)) / (2 * eps)
+    ke = jax.jit(kinetic)  # one compile for both sides of the difference
+    fd = (ke(c0 + eps) - ke(c0 - eps)) / (2 * eps)
     print(f"dKE/dc0 autodiff {float(g):.10e}, central FD {float(fd):.10e}")
     assert np.isfinite(float(g)) and float(g) != 0.0
     assert abs(float(g) / float(fd) - 1.0) < 1e-5
