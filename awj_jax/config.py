@@ -115,9 +115,11 @@ TL_VISCOSITY = 0.0  # artificial pair viscosity coefficient (off: the plate need
 class Numerics:
     av_alpha: float = spec(1.0, doc="artificial viscosity alpha", min=0.0, max=10.0)
     av_beta: float = spec(1.0, doc="artificial viscosity beta", min=0.0, max=10.0)
-    av_switch: Literal["none", "balsara"] = spec(
-        "none", doc="limiter of the artificial viscosity: none, or Balsara (1995), which scales it by "
-        "|div v| / (|div v| + |curl v|) so that shearing (plastic) flow is not damped as if it were a shock")
+    av_switch: Literal["none", "balsara", "reconstruction"] = spec(
+        "none", doc="limiter of the artificial viscosity: none; Balsara (1995), which scales it by "
+        "|div v| / (|div v| + |curl v|) so that shearing (plastic) flow is not damped as if it were a shock; "
+        "or reconstruction, which applies it to the velocities extrapolated to each pair's midpoint with "
+        "their limited gradients, so that it vanishes in a linear (smooth) flow")
     viscosity: bool = spec(False, doc="physical (Newtonian) viscosity, Morris et al. 1997")
     gravity: tuple[float, float] = spec((0.0, 0.0), doc="body acceleration", units="m/s^2")
     skin_factor: float = spec(0.15, doc="neighbour skin / kernel support", min=0.0, max=2.0)

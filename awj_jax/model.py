@@ -126,6 +126,8 @@ class Model:
     dx             initial particle spacing [m]
     artificial_viscosity  compile Monaghan's artificial viscosity (Params.numerics.av_alpha, av_beta)
     av_balsara     Balsara (1995) limiter of the artificial viscosity (physics/balsara.py)
+    av_reconstruction  the artificial viscosity on velocities reconstructed to the pair midpoint
+                   (physics/av_reconstruction.py)
     viscosity      Newtonian viscous stress (Morris et al. 1997) on/off
     walls          the scene has fixed wall particles (Adami et al. 2012)
     has_gravity    compile the body force (Params.numerics.gravity)
@@ -175,6 +177,7 @@ class Model:
     dx: float = 1.0
     artificial_viscosity: bool = True
     av_balsara: bool = False
+    av_reconstruction: bool = False
     viscosity: bool = False
     walls: bool = False
     has_gravity: bool = False

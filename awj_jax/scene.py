@@ -121,6 +121,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         dx=float(scene.discretisation.dx),
         artificial_viscosity=n.av_alpha != 0.0 or n.av_beta != 0.0,
         av_balsara=n.av_switch == "balsara",
+        av_reconstruction=n.av_switch == "reconstruction",
         viscosity=n.viscosity,
         walls=has_walls,
         has_gravity=any(g != 0.0 for g in n.gravity),

@@ -29,8 +29,9 @@ records the case's stepping wall time and its final length / face diameter
 errors, and plots |error| against wall time to ``benchmarks/results/solid_taylor.png``.
 
 **Resolution study** (``--only taylor-resolution``): the same copper bar at R0/dx = 6, 15, 30
-(``--taylor-ratios``) for the default solid force and for the Bonet & Lok corrected force
-(``--variants default corrected``; corrected = ``numerics.solid_force_correction=true``), against the
+(``--taylor-ratios``) with the scene's numerics (``default``: the reconstructed viscosity), with Monaghan's
+plain viscosity (``monaghan``) and with that and the Bonet & Lok corrected force (``corrected``)
+(``--variants default monaghan corrected``), against the
 finite-element bar of the same constants (``taylor-bar-cu-146-fem``'s reference, read from
 ``results/validation.jsonl``). Besides length and face it records whether the bar came to rest: the energy
 error max |E(t) - E(0)| / E(0), the fastest particle at the end and the particles lost (left the box). Points
@@ -216,7 +217,11 @@ def run_taylor(args) -> dict:
             "points": points}
 
 
-VARIANTS = {"default": [], "corrected": ["numerics.solid_force_correction=true"]}
+# default: the scene's own numerics (since stop 30 the reconstructed viscosity, numerics.av_switch =
+# "reconstruction"); monaghan: Monaghan's plain viscosity (the default before); corrected: that with the
+# Bonet & Lok corrected stress force.
+VARIANTS = {"default": [], "monaghan": ['numerics.av_switch="none"'],
+            "corrected": ['numerics.av_switch="none"', "numerics.solid_force_correction=true"]}
 
 
 def fem_reference_mm() -> tuple[float, float, str]:

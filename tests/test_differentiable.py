@@ -24,11 +24,15 @@ REL_STEPS = (1e-6, 1e-7, 1e-8)  # relative finite-difference steps, the first on
 TOLERANCE = 1e-4  # relative agreement asked for where the quantity is smooth
 
 
-def short_taylor_bar(t_end=4.0e-5):
-    """Copper Taylor bar at 146 m/s, R0/dx = 6, half the length (L0 = 12.7 mm, 120 particles), to rest."""
+def short_taylor_bar(t_end=4.0e-5, av_switch="none"):
+    """Copper Taylor bar at 146 m/s, R0/dx = 6, half the length (L0 = 12.7 mm, 120 particles), to rest.
+
+    av_switch: the viscosity's limiter. The scene's own is "reconstruction"; these checks take Monaghan's plain
+    term ("none") by default, with which the bar is at rest by 40 us (kinetic energy < 1 % of the impact's; with
+    the reconstruction it rings longer at this resolution, 1.6 %); the reconstruction has its own check."""
     scene, _ = load_scene("taylor-bar-cu-146", [
         "discretisation.dx=6.35e-4", "discretisation.precision=float64", f"time.t_end={t_end}",
-        "domain.upper=[1.2e-2, 1.4e-2]", "blocks[0].upper=[3.81e-3, 1.27e-2]"])
+        "domain.upper=[1.2e-2, 1.4e-2]", "blocks[0].upper=[3.81e-3, 1.27e-2]", f'numerics.av_switch="{av_switch}"'])
     return scene
 
 
@@ -131,6 +135,26 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     names = ["length", "face"] + [f"r({1e3 * z:g} mm)" for z in heights]
     assert_close(J, fd, names, paths, floor=1e-3)
     assert J[0, 0] > 0.0 and J[0, 1] > 0.0  # a stronger copper makes a longer bar
+
+
+@pytest.mark.slow  # 86 s on 2 cores (AD against FD: worst 3.8e-6 relative, stop 30)
+def test_reconstructed_viscosity_gradients_match_finite_differences(x64):
+    """The Taylor scenes' reconstructed viscosity (physics/av_reconstruction.py) keeps the rollout piecewise
+    smooth: d(length, face)/d(A, B) of the coarse bar in mid-mushroom (10 us) against central differences."""
+    scene = short_taylor_bar(t_end=1.0e-5, av_switch="reconstruction")
+    obs = {"length": ob.bar_length(scene), "face": ob.bar_face_diameter(scene)}
+    f = rollout_fn(scene, obs, checkpoint="step")
+    p0 = f.built.params
+    paths = ["materials.copper-ofhc.jc_a", "materials.copper-ofhc.jc_b"]
+    fj, out = forward(f, paths)
+
+    def stacked(o):
+        return jnp.stack([o["length"], o["face"]])
+
+    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
+    assert np.all(np.isfinite(J))
+    assert_close(J, fd, ["length", "face"], paths, floor=1e-3)
+    assert J[0, 0] > 0.0  # a stronger copper shortens less
 
 
 @pytest.mark.slow  # ~3 min on 2 cores

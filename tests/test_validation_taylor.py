@@ -41,8 +41,8 @@ def test_case_parameters_are_checked(case, override, msg):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="final length 20.4 mm vs 18.69 mm (+9 %) at R0/dx = 15; finite elements with "
-                   "the same constants give 19.81 mm (+6 %): the Johnson-Cook constants, not only the numerics")
+@pytest.mark.xfail(strict=True, reason="final length 19.94 mm vs 18.69 mm (+6.7 %) at R0/dx = 15; finite elements "
+                   "with the same constants give 19.81 mm (+6 %): the Johnson-Cook constants, not the numerics")
 def test_taylor_bar_matches_johnson_cook_1983():
     r = run_case("taylor-bar-cu-146")
     print(r.summary(), r.details)
@@ -52,12 +52,11 @@ def test_taylor_bar_matches_johnson_cook_1983():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="final length 26.90 mm vs 26.54 mm (+1.4 %, within 3 %) but face diameter "
-                   "10.26 vs 11.155 mm (-8.0 %, tolerance 5 %) at R0/dx = 16: the face spreads less than in FEM")
 def test_steel_taylor_bar_matches_fem():
+    """At R0/dx = 16 with the reconstructed viscosity (the scene's): 26.54 mm (0.0 %) and a 10.95 mm face (-1.8 %)
+    against DynELA/Abaqus; with Monaghan's plain term the face was 10.26 mm (-8.0 %)."""
     r = run_case(STEEL_287.scene)
     print(r.summary(), r.details)
-    assert abs(r.details["length_error"]) <= r.details["length_tolerance"]  # the length already agrees
     assert r.details["kinetic_energy_left"] < 0.01
     assert r.passed, r.summary()
 
@@ -87,10 +86,20 @@ def test_fem_steel_bar_matches_dynela_and_abaqus():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="at R0/dx = 15 the SPH face diameter is 10.72 mm vs the FEM's 12.08 mm "
-                   "(-11.3 %) and the final length 20.43 vs 19.81 mm (+3.1 %)")
+@pytest.mark.xfail(strict=True, reason="at the scene's R0/dx = 15 the SPH face diameter is 11.46 mm vs the FEM's "
+                   "12.08 mm (-5.1 %, tolerance 5 %); the final length 19.94 vs 19.81 mm (+0.65 %)")
 def test_copper_taylor_bar_matches_fem():
     r = run_case("taylor-bar-cu-146-fem")
+    print(r.summary(), r.details)
+    assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
+    assert r.passed, r.summary()
+
+
+@pytest.mark.slow
+def test_copper_taylor_bar_matches_fem_at_r0_dx_30():
+    """At R0/dx = 30 (6000 particles, ~13 min on 2 cores): 19.92 mm (+0.54 %) and an 11.61 mm face (-3.9 %)
+    against the finite elements."""
+    r = run_case("taylor-bar-cu-146-fem", ["discretisation.dx=0.000127"])
     print(r.summary(), r.details)
     assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
     assert r.passed, r.summary()

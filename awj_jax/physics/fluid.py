@@ -37,10 +37,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from awj_jax.physics import av_reconstruction, force_correction, gradients
 from awj_jax.physics import balsara as balsara_lib
 from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import damage as damage_lib
-from awj_jax.physics import force_correction, gradients
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import solid as solid_lib
 from awj_jax.physics import walls as walls_lib
@@ -100,6 +100,8 @@ def rates(model, params, parts, idx, accel=None):
     inp = _inputs(model, params, parts, v_visc, keep, fluid)
     if model.av_balsara and model.artificial_viscosity:
         inp = replace(inp, balsara=balsara_lib.factor(model, inp, parts, idx, pairs_of))
+    if model.av_reconstruction and model.artificial_viscosity:
+        inp = replace(inp, vgrad=av_reconstruction.velocity_gradient(model, inp, parts, idx, pairs_of))
     minv = None
     if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
         minv = force_correction.inverse_moments(model, inp, parts, idx, pairs_of)

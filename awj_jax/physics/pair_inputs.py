@@ -58,6 +58,8 @@ class PairInputs:
       mu       (N,) dynamic viscosity [Pa s] (viscosity)
       av_alpha, av_beta  () Monaghan's coefficients (artificial_viscosity)
       balsara  (N,) Balsara factor in [0, 1) (av_balsara with artificial_viscosity)
+      vgrad    (N, 4) corrected in-plane velocity gradient (G_xx, G_xy, G_yx, G_yy) [1/s] of the
+               reconstructed viscosity (av_reconstruction with artificial_viscosity)
       delta    () density-diffusion coefficient (density_diffusion)
       rigid, fluid, rows  (N,) bool: rigid nodes, fluid partners of nodes, rows the pass evaluates (rigid)
     """
@@ -85,6 +87,7 @@ class PairInputs:
     av_alpha: Array | None = None
     av_beta: Array | None = None
     balsara: Array | None = None
+    vgrad: Array | None = None
     delta: Array | None = None
     rigid: Array | None = None
     fluid: Array | None = None

@@ -32,7 +32,9 @@ with A_i = sigma_i / (eta_i rho_i), eta = rho (plane strain) or r rho (axisymmet
 
 Monaghan's artificial viscosity, for v_ij . x_ij < 0:
 Pi_ij = (-alpha cbar phi + beta phi^2) / etabar, phi = h v_ij . x_ij / (r_ij^2 + 0.01 h^2),
-scaled by the pair's mean Balsara factor with ``model.av_balsara`` (physics/balsara.py).
+scaled by the pair's mean Balsara factor with ``model.av_balsara`` (physics/balsara.py); with
+``model.av_reconstruction`` v_ij . x_ij is replaced by min(0, max(v^_ij . x_ij, v_ij . x_ij)), its
+reconstructed value (physics/av_reconstruction.py) where both are negative.
 R = -eps T is Monaghan's artificial stress (T: :func:`awj_jax.physics.solid.tensile_part`),
 f_ij = W(r_ij)/W(dx).
 
@@ -118,6 +120,24 @@ def corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy):
     return fx, fy
 
 
+def reconstructed_approach(inp, pairs, refl, vx):
+    """v^_ij . x_ij (B, K) [m^2/s]: the pair's approach with the linear parts of both velocity fields
+    removed, limited by van Leer's Phi_ij (physics/av_reconstruction.py); vx (B, K) is v_ij . x_ij."""
+    sx, sy = refl
+    g, own = pairs.gather, pairs.own
+    X, Y = pairs.dx, pairs.dy
+    Gi = own(inp.vgrad)[:, None, :]
+    Gj = g(inp.vgrad)
+    sxy = sx * sy  # a ghost's gradient is R G R, R = diag(sx, sy): the off-diagonal terms take sx sy
+    si = X * (Gi[..., 0] * X + Gi[..., 1] * Y) + Y * (Gi[..., 2] * X + Gi[..., 3] * Y)
+    sj = X * (Gj[..., 0] * X + sxy * Gj[..., 1] * Y) + Y * (sxy * Gj[..., 2] * X + Gj[..., 3] * Y)
+    prod = si * sj
+    total = si + sj
+    same_sign = prod > 0.0
+    phi = jnp.where(same_sign, 4.0 * prod / jnp.where(same_sign, total * total, 1.0), 0.0)
+    return vx - 0.5 * phi * total
+
+
 def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     """Row sums of one block (:class:`~awj_jax.physics.pair_inputs.PairSums`), each (B,).
 
@@ -155,12 +175,15 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     if model.artificial_viscosity or diffusion:
         cbar = 0.5 * (own(inp.c)[:, None] + g(inp.c))  # mean sound speed of the pair
     if model.artificial_viscosity:
-        phi = h * vx / (pairs.r2 + eta2)
+        approach = vx
+        if model.av_reconstruction:  # the linear parts of the two velocity fields removed
+            approach = jnp.minimum(jnp.maximum(reconstructed_approach(inp, pairs, refl, vx), vx), 0.0)
+        phi = h * approach / (pairs.r2 + eta2)
         pi = (-inp.av_alpha * cbar * phi + inp.av_beta * phi**2) / (0.5 * (etai + etaj))
         if model.av_balsara:  # a boundary partner (wall, rigid node) takes the row's factor
             fi = own(inp.balsara)[:, None]
             pi = pi * 0.5 * (fi + jnp.where(g(inp.moving), g(inp.balsara), fi))
-        coef = coef + jnp.where(vx < 0.0, pi, 0.0)
+        coef = coef + jnp.where(approach < 0.0, pi, 0.0)
 
     if model.summation_density:
         drho = jnp.zeros_like(pairs.i, dtype=pairs.f.dtype)

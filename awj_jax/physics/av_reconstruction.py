@@ -1,0 +1,80 @@
+"""Reconstructed artificial viscosity: Monaghan's term on velocities extrapolated to the pair midpoint.
+
+Monaghan's viscosity (physics/pair_terms.py) acts on the pair's velocity difference v_ij . x_ij, which in a
+smooth flow is O(h |grad v|): in the plastic flow of a Taylor bar's mushroom it adds a viscous stress
+~ alpha rho c h |grad v| / 8 to the material's strength on every compressing pair, an O(h) bias. As in
+Christensen (1990) for finite elements and Frontiere, Raskin & Owen (2017) and Rosswog (2020, MAGMA2) for SPH,
+the velocities are first extrapolated from each particle to the pair's midpoint with its own velocity
+gradient, and the viscosity sees only what the linear fields do not explain:
+
+    v^_ij . x_ij = v_ij . x_ij - Phi_ij (s_i + s_j) / 2,    s_i = x_ij . (G_i x_ij),  s_j = x_ij . (G_j x_ij),
+
+with x_ij = x_i - x_j, v_ij = v_i - v_j and G the linearly corrected velocity gradient G_ab = dv_a/dx_b
+(exact for a linear field, also at free surfaces and on mirror planes). Phi_ij is van Leer's (1974)
+limiter of the ratio r = s_i / s_j of the two projected slopes,
+
+    Phi_ij = max(0, min(1, 4 r / (1 + r)^2)) = 4 s_i s_j / (s_i + s_j)^2   where s_i s_j > 0, else 0,
+
+so that in a linear field (s_i = s_j = v_ij . x_ij) the difference vanishes, v^_ij . x_ij = 0, and the
+viscosity is off; where the two slopes disagree (a shock, particle-scale noise: slopes of opposite sign)
+Phi -> 0 and the viscosity is Monaghan's. Monaghan's phi_ij is evaluated with
+
+    a_ij = min(0, max(v^_ij . x_ij, v_ij . x_ij))
+
+in place of v_ij . x_ij: nonzero only where the pair approaches in both, never more than Monaghan's, so the
+term always dissipates (its work is that of the pair force on the real velocities), and continuous in the
+velocities, so that a rollout stays piecewise smooth for its gradients (gating the reconstructed value by
+v_ij . x_ij < 0 alone made it jump where v_ij . x_ij changes sign, and the Taylor bar's finite
+differences then disagreed with its forward-mode derivatives by 3.5e-3).
+
+G comes from a pass of its own over the pairs (mirror images included, with the reflected velocities):
+
+    G_i = [sum_j V_j (v_j - v_i) (x) grad_i W_ij] M_i^-1,   M_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij,
+
+the areas V_j = m_j / eta_j and the material rule of the solid's velocity gradient (a particle's gradient
+comes from its own material). Only the in-plane gradient enters (r-z: the hoop rate does not project on a
+pair). Scene key ``numerics.av_switch = "reconstruction"``.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from awj_jax.physics import gradients
+from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.pair_terms import pair_mask
+from awj_jax.physics.pairs import map_rows
+
+
+def velocity_gradient(model, inp, parts, idx, pairs_of):
+    """Corrected in-plane velocity gradient G (N, 4) as (G_xx, G_xy, G_yx, G_yy) [1/s] (module docstring).
+
+    inp: the step's :class:`~awj_jax.physics.pair_inputs.PairInputs`; parts: Particles; idx (N, K) Dense
+    neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of rows. Zero on non-moving rows.
+    """
+    def block(idx_b, rows):
+        pairs = pairs_of(idx_b, rows)
+        return with_mirrors(model, parts.x, pairs, rows, pairs_of,
+                            lambda pr, refl: gradient_terms(model, inp, pr, refl))
+
+    lxx, lxy, lyx, lyy, mxx, mxy, myx, myy = map_rows(model.row_block, block, idx)
+    grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
+    G = gradients.apply_correction(grad, mxx, mxy, myx, myy).reshape(-1, 4)
+    return jnp.where(parts.moving[:, None], G, 0.0)
+
+
+def gradient_terms(model, inp, pairs, refl):
+    """Row sums (lxx, lxy, lyx, lyy, mxx, mxy, myx, myy), each (B,): the uncorrected gradient and the
+    correction moments of one block (partners mirrored by refl = (sx, sy) where negative)."""
+    sx, sy = refl
+    g, own = pairs.gather, pairs.own
+    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    du = own(inp.ux)[:, None] - sx * g(inp.ux)  # v_i - v_j (the ghost's mirrored velocity)
+    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
+            jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1),
+            *gradients.moment_sums(vol, pairs))
+
