@@ -10,6 +10,7 @@ from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
+from awj_jax.physics.pair_terms import RECONSTRUCTION_CAP
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 
@@ -71,7 +72,7 @@ def test_the_odd_even_mode_keeps_the_whole_viscosity(x64):
 
 def test_a_random_field_conserves_momentum_and_energy_and_dissipates(x64):
     """Random velocities in a periodic box: sum m dv = 0 and sum m (v . dv + de) = 0 to round-off (the term is
-    a pair force and its work), the heating is positive and at most Monaghan's."""
+    a pair force and its work), the heating is positive and at most RECONSTRUCTION_CAP times Monaghan's."""
     _, plain = box(n=N, dx=DX, overrides=['numerics.av_switch="none"'])
     _, rec = box(n=N, dx=DX, overrides=['numerics.av_switch="reconstruction"'])
     rng = np.random.default_rng(3)
@@ -85,4 +86,4 @@ def test_a_random_field_conserves_momentum_and_energy_and_dissipates(x64):
     print(f"random field: momentum {momentum:.1e}, energy {energy:.1e} (relative); heating reconstructed / "
           f"Monaghan {heating / monaghan:.3f}")
     assert momentum < 1e-12 and energy < 1e-12
-    assert 0.0 < heating <= monaghan * (1 + 1e-12)
+    assert 0.0 < heating <= RECONSTRUCTION_CAP * monaghan

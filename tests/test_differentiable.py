@@ -137,7 +137,7 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     assert J[0, 0] > 0.0 and J[0, 1] > 0.0  # a stronger copper makes a longer bar
 
 
-@pytest.mark.slow  # 86 s on 2 cores (AD against FD: worst 3.8e-6 relative, stop 30)
+@pytest.mark.slow  # 86 s on 2 cores (AD against FD: worst 7.0e-7 relative, stop 30)
 def test_reconstructed_viscosity_gradients_match_finite_differences(x64):
     """The Taylor scenes' reconstructed viscosity (physics/av_reconstruction.py) keeps the rollout piecewise
     smooth: d(length, face)/d(A, B) of the coarse bar in mid-mushroom (10 us) against central differences."""

@@ -19,13 +19,23 @@ so that in a linear field (s_i = s_j = v_ij . x_ij) the difference vanishes, v^_
 viscosity is off; where the two slopes disagree (a shock, particle-scale noise: slopes of opposite sign)
 Phi -> 0 and the viscosity is Monaghan's. Monaghan's phi_ij is evaluated with
 
-    a_ij = min(0, max(v^_ij . x_ij, v_ij . x_ij))
+    a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),    k = RECONSTRUCTION_CAP = 8 (physics/pair_terms.py),
 
-in place of v_ij . x_ij: nonzero only where the pair approaches in both, never more than Monaghan's, so the
-term always dissipates (its work is that of the pair force on the real velocities), and continuous in the
-velocities, so that a rollout stays piecewise smooth for its gradients (gating the reconstructed value by
-v_ij . x_ij < 0 alone made it jump where v_ij . x_ij changes sign, and the Taylor bar's finite
-differences then disagreed with its forward-mode derivatives by 3.5e-3).
+in place of v_ij . x_ij. It is nonzero only where the pair approaches (v_ij . x_ij < 0), so the term always
+dissipates (its work is that of the pair force on the real velocities). It may exceed Monaghan's: where a
+pair approaches against a field that, by both particles' slopes, should separate them, v^_ij . x_ij is
+below v_ij . x_ij, and that extra damping of particle-scale noise is what keeps the Taylor bars stable (capped
+at k = 1, never more than Monaghan's, the copper bar at R0/dx 15 went unstable: +58 % energy by 75 us; k = 2:
+4.6 % energy error). It is continuous in the velocities, so a rollout stays piecewise smooth for its
+gradients: gating v^_ij . x_ij by v_ij . x_ij < 0 alone (k -> infinity) made it jump where v_ij . x_ij
+changes sign, and the Taylor bar's finite differences then disagreed with its forward-mode derivatives by
+3.5e-3.
+
+In r-z the term is blended back to Monaghan's within one h of the axis,
+a_ij <- a_ij^M + w (a_ij - a_ij^M), w = clip((min(r_i, r_j) - AXIS_BAND h) / h, 0, 1), a^M = min(0, v_ij . x_ij):
+the axis particles carry the known imbalance of the r-weighted sums (physics/fluid.py) and, undamped, run at
+100-300 m/s after the copper bar stops (R0/dx 15: energy error 0.70 % -> 0.34 % with the band at k = 8, the
+largest plastic strain 8.0 -> 3.4).
 
 G comes from a pass of its own over the pairs (mirror images included, with the reflected velocities):
 

@@ -33,8 +33,9 @@ with A_i = sigma_i / (eta_i rho_i), eta = rho (plane strain) or r rho (axisymmet
 Monaghan's artificial viscosity, for v_ij . x_ij < 0:
 Pi_ij = (-alpha cbar phi + beta phi^2) / etabar, phi = h v_ij . x_ij / (r_ij^2 + 0.01 h^2),
 scaled by the pair's mean Balsara factor with ``model.av_balsara`` (physics/balsara.py); with
-``model.av_reconstruction`` v_ij . x_ij is replaced by min(0, max(v^_ij . x_ij, v_ij . x_ij)), its
-reconstructed value (physics/av_reconstruction.py) where both are negative.
+``model.av_reconstruction`` v_ij . x_ij is replaced by a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),
+k = RECONSTRUCTION_CAP, its reconstructed value (physics/av_reconstruction.py), blended back to v_ij . x_ij
+within AXIS_BAND h of the r-z axis.
 R = -eps T is Monaghan's artificial stress (T: :func:`awj_jax.physics.solid.tensile_part`),
 f_ij = W(r_ij)/W(dx).
 
@@ -81,6 +82,10 @@ from awj_jax.physics.pair_inputs import PairInputs, PairSums
 from awj_jax.safe_math import safe_pow
 
 VISCOUS_ETA2 = 1e-3  # eta^2 / h^2 in the Morris viscous term
+# The reconstructed viscosity (physics/av_reconstruction.py): how many times Monaghan's approach the
+# reconstructed one may reach, and the band by the r-z axis (in h) where Monaghan's term is kept whole.
+RECONSTRUCTION_CAP = 8.0
+AXIS_BAND = 1.0
 
 
 def row_mask(moving, pairs):
@@ -177,7 +182,13 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     if model.artificial_viscosity:
         approach = vx
         if model.av_reconstruction:  # the linear parts of the two velocity fields removed
-            approach = jnp.minimum(jnp.maximum(reconstructed_approach(inp, pairs, refl, vx), vx), 0.0)
+            plain = jnp.minimum(vx, 0.0)
+            rec = reconstructed_approach(inp, pairs, refl, vx)
+            approach = jnp.minimum(jnp.maximum(rec, RECONSTRUCTION_CAP * vx), 0.0)
+            if model.axisymmetric:  # Monaghan's whole term by the axis, blended out over one h
+                r_min = 1.0 / jnp.maximum(own(inp.inv_r)[:, None], g(inp.inv_r))
+                w = jnp.clip((r_min - AXIS_BAND * h) / h, 0.0, 1.0)
+                approach = plain + w * (approach - plain)
         phi = h * approach / (pairs.r2 + eta2)
         pi = (-inp.av_alpha * cbar * phi + inp.av_beta * phi**2) / (0.5 * (etai + etaj))
         if model.av_balsara:  # a boundary partner (wall, rigid node) takes the row's factor
