@@ -103,3 +103,13 @@ def test_copper_taylor_bar_matches_fem_at_r0_dx_30():
     print(r.summary(), r.details)
     assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
     assert r.passed, r.summary()
+
+
+@pytest.mark.slow
+def test_fitted_copper_taylor_bar_matches_johnson_cook_1983():
+    """copper-ofhc-fit (fitted through the finite elements) in the SPH bar at R0/dx = 15 with the reconstructed
+    viscosity: 18.95 mm (+1.4 %) and a 10.37 mm face (-2.8 %) against the 1983 test (stop 30)."""
+    r = run_case("taylor-bar-cu-fit")
+    print(r.summary(), r.details)
+    assert r.details["kinetic_energy_left"] < 0.01
+    assert r.passed, r.summary()
