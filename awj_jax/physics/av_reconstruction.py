@@ -52,7 +52,7 @@ import jax.numpy as jnp
 
 from awj_jax.physics import gradients
 from awj_jax.physics.mirrors import with_mirrors
-from awj_jax.physics.pair_terms import pair_mask
+from awj_jax.physics.pair_terms import velocity_gradient_sums
 from awj_jax.physics.pairs import map_rows
 
 
@@ -76,15 +76,6 @@ def velocity_gradient(model, inp, parts, idx, pairs_of):
 def gradient_terms(model, inp, pairs, refl):
     """Row sums (lxx, lxy, lyx, lyy, mxx, mxy, myx, myy), each (B,): the uncorrected gradient and the
     correction moments of one block (partners mirrored by refl = (sx, sy) where negative)."""
-    sx, sy = refl
-    g, own = pairs.gather, pairs.own
-    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
-    if model.interfaces:
-        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
-    du = own(inp.ux)[:, None] - sx * g(inp.ux)  # v_i - v_j (the ghost's mirrored velocity)
-    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
-    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
-    return (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
-            jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1),
-            *gradients.moment_sums(vol, pairs))
+    grad, vol = velocity_gradient_sums(model, inp, pairs, refl)
+    return (*grad, *gradients.moment_sums(vol, pairs))
 

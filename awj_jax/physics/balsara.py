@@ -21,7 +21,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics.mirrors import with_mirrors
-from awj_jax.physics.pair_terms import pair_mask
+from awj_jax.physics.pair_terms import velocity_gradient_sums
 from awj_jax.physics.pairs import map_rows
 
 
@@ -50,15 +50,5 @@ def velocity_derivative_terms(model, inp, pairs, refl):
 
     pairs: a block of B rows (partners mirrored by refl = (sx, sy) where negative).
     """
-    sx, sy = refl
-    g, own = pairs.gather, pairs.own
-    mask = pair_mask(model, inp, pairs)
-    vol = jnp.where(mask, g(inp.mass) / g(inp.eta), 0.0)
-    if model.interfaces:
-        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
-    du = own(inp.ux)[:, None] - sx * g(inp.ux)
-    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
-    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
-    div = jnp.sum(-vol * (du * gx + dw * gy), axis=1)
-    curl = jnp.sum(-vol * (dw * gx - du * gy), axis=1)
-    return div, curl
+    (lxx, lxy, lyx, lyy), _ = velocity_gradient_sums(model, inp, pairs, refl)
+    return lxx + lyy, lyx - lxy

@@ -105,6 +105,24 @@ def pair_mask(model, inp, pairs):
     return row_mask(inp.moving, pairs)
 
 
+def velocity_gradient_sums(model, inp, pairs, refl):
+    """(lxx, lxy, lyx, lyy), each (B,): L_ab = sum_j V_j (v_j - v_i)_a grad_i W_ij,b of one block, uncorrected,
+    with the areas V_j = m_j / eta_j, the partners of the row's own material only (a body's strain rate comes
+    from its own material) and the mirrored partners' velocities (refl = (sx, sy)). The pre-passes of the
+    Balsara factor (physics/balsara.py: div v, curl v) and of the reconstructed viscosity
+    (physics/av_reconstruction.py: G) share it; returns also the areas (B, K)."""
+    sx, sy = refl
+    g, own = pairs.gather, pairs.own
+    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    du = own(inp.ux)[:, None] - sx * g(inp.ux)  # v_i - v_j (a ghost's mirrored velocity)
+    dw = own(inp.uy)[:, None] - sy * g(inp.uy)
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
+            jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1)), vol
+
+
 def corrected_stress_force(inp, pairs, corr, ai, aj, ci, cj, sxy, gx, gy):
     """Pair stress force over m_j, (fx, fy) each (B, K): (S_i - p_i I) B_i grad W / (eta_i rho_i) + the same of
     j (Bonet & Lok 1999) on the solid pairs of one material ``corr`` (B, K), where the pressure part left
@@ -182,10 +200,10 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     if model.artificial_viscosity:
         approach = vx
         if model.av_reconstruction:  # the linear parts of the two velocity fields removed
-            plain = jnp.minimum(vx, 0.0)
             rec = reconstructed_approach(inp, pairs, refl, vx)
             approach = jnp.minimum(jnp.maximum(rec, RECONSTRUCTION_CAP * vx), 0.0)
             if model.axisymmetric:  # Monaghan's whole term by the axis, blended out over one h
+                plain = jnp.minimum(vx, 0.0)
                 r_min = 1.0 / jnp.maximum(own(inp.inv_r)[:, None], g(inp.inv_r))
                 w = jnp.clip((r_min - AXIS_BAND * h) / h, 0.0, 1.0)
                 approach = plain + w * (approach - plain)
