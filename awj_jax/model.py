@@ -136,6 +136,7 @@ class Model:
     capacity_multiplier  neighbour-list head-room
     shifting       compile particle shifting (coefficient Params.numerics.shifting), physics/shifting.py
     density_diffusion  compile Molteni & Colagrossi's density diffusion (Params.numerics.density_diffusion)
+    density_diffusion_renormalised  with Antuono's renormalised density gradients (numerics.density_diffusion_form)
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
     row_block      rows per block of the pair passes (0: all rows at once)
     parking        neighbour-list parking slots for inactive particles (N; 0: none)
@@ -186,6 +187,7 @@ class Model:
     capacity_multiplier: float = 1.5
     shifting: bool = False
     density_diffusion: bool = False
+    density_diffusion_renormalised: bool = False
     summation_density: bool = False
     row_block: int = 0
     parking: int = 0

@@ -130,6 +130,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         capacity_multiplier=n.capacity_multiplier,
         shifting=n.shifting > 0.0,
         density_diffusion=n.density_diffusion > 0.0 and n.density != "summation",
+        density_diffusion_renormalised=n.density_diffusion_form == "antuono",
         summation_density=n.density == "summation",
         row_block=resolve_row_block(n.row_block),
         parking=int(n_particles),

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from awj_jax.physics import av_reconstruction, force_correction, gradients
+from awj_jax.physics import av_reconstruction, density_gradient, force_correction, gradients
 from awj_jax.physics import balsara as balsara_lib
 from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import damage as damage_lib
@@ -102,6 +102,8 @@ def rates(model, params, parts, idx, accel=None):
         inp = replace(inp, balsara=balsara_lib.factor(model, inp, parts, idx, pairs_of))
     if model.av_reconstruction and model.artificial_viscosity:
         inp = replace(inp, vgrad=av_reconstruction.velocity_gradient(model, inp, parts, idx, pairs_of))
+    if model.density_diffusion and model.density_diffusion_renormalised:
+        inp = replace(inp, rho_grad=density_gradient.density_gradient(model, inp, parts, idx, pairs_of))
     minv = None
     if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
         minv = force_correction.inverse_moments(model, inp, parts, idx, pairs_of)

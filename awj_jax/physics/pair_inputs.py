@@ -61,6 +61,8 @@ class PairInputs:
       vgrad    (N, 4) corrected in-plane velocity gradient (G_xx, G_xy, G_yx, G_yy) [1/s] of the
                reconstructed viscosity (av_reconstruction with artificial_viscosity)
       delta    () density-diffusion coefficient (density_diffusion)
+      rho_grad (N, 2) renormalised density gradient [kg/m^4] of Antuono's density diffusion
+               (density_diffusion with density_diffusion_renormalised)
       rigid, fluid, rows  (N,) bool: rigid nodes, fluid partners of nodes, rows the pass evaluates (rigid)
     """
 
@@ -89,6 +91,7 @@ class PairInputs:
     balsara: Array | None = None
     vgrad: Array | None = None
     delta: Array | None = None
+    rho_grad: Array | None = None
     rigid: Array | None = None
     fluid: Array | None = None
     rows: Array | None = None

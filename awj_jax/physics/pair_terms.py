@@ -105,6 +105,16 @@ def pair_mask(model, inp, pairs):
     return row_mask(inp.moving, pairs)
 
 
+def own_material_areas(model, inp, pairs):
+    """(B, K) areas V_j = m_j / eta_j of the pairs of one block that enter the pair terms, zero where the
+    partner is of another material: the partners of the corrected gradients of the pre-passes."""
+    g, own = pairs.gather, pairs.own
+    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
+    if model.interfaces:
+        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    return vol
+
+
 def velocity_gradient_sums(model, inp, pairs, refl):
     """(lxx, lxy, lyx, lyy), each (B,): L_ab = sum_j V_j (v_j - v_i)_a grad_i W_ij,b of one block, uncorrected,
     with the areas V_j = m_j / eta_j, the partners of the row's own material only (a body's strain rate comes
@@ -113,9 +123,7 @@ def velocity_gradient_sums(model, inp, pairs, refl):
     (physics/av_reconstruction.py: G) share it; returns also the areas (B, K)."""
     sx, sy = refl
     g, own = pairs.gather, pairs.own
-    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
-    if model.interfaces:
-        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
+    vol = own_material_areas(model, inp, pairs)
     du = own(inp.ux)[:, None] - sx * g(inp.ux)  # v_i - v_j (a ghost's mirrored velocity)
     dw = own(inp.uy)[:, None] - sy * g(inp.uy)
     gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
@@ -230,7 +238,15 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
         drho = jnp.sum(mj * fv if weight is None else mj * weight * fv, axis=1)
         if diffusion:
             # Molteni & Colagrossi (2009): 2 delta h c sum_j V_j (rho_j - rho_i) (-x_ij . grad_i W_ij) / (r^2 + eta^2)
-            psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + eta2)
+            if inp.rho_grad is None:
+                psi = 2.0 * (rhoj - rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + eta2)
+            else:
+                # Antuono et al. (2010): less (<grad rho>_i + <grad rho>_j) . grad_i W_ij, the part that a linear
+                # density field gives (a mirror image's gradient reflected; physics/density_gradient.py). No eta^2:
+                # x_ji . grad_i W_ij / r^2 = -f is finite at r -> 0, and the linear part cancels exactly.
+                gri, grj = own(inp.rho_grad)[:, None, :], g(inp.rho_grad)
+                psi = (-2.0 * (rhoj - rhoi) * pairs.f
+                       - ((gri[..., 0] + sx * grj[..., 0]) * gx + (gri[..., 1] + sy * grj[..., 1]) * gy))
             if same is not None:
                 psi = jnp.where(same, psi, 0.0)  # never diffuse density across a material interface
             if model.rigid:
