@@ -217,11 +217,15 @@ def run_taylor(args) -> dict:
             "points": points}
 
 
-# default: the scene's own numerics (since stop 30 the reconstructed viscosity, numerics.av_switch =
-# "reconstruction"); monaghan: Monaghan's plain viscosity (the default before); corrected: that with the
-# Bonet & Lok corrected stress force.
-VARIANTS = {"default": [], "monaghan": ['numerics.av_switch="none"'],
-            "corrected": ['numerics.av_switch="none"', "numerics.solid_force_correction=true"]}
+# default: the scene's own numerics (since stop 31 the reconstructed viscosity, numerics.av_switch =
+# "reconstruction", with density diffusion 0.1); reconstruction: that without the diffusion (stop 30's
+# default); monaghan-diffusion: Monaghan's plain viscosity with the diffusion; monaghan: Monaghan's plain
+# viscosity alone (the default before stop 30); corrected: that with the Bonet & Lok corrected stress force.
+NO_DIFFUSION = "numerics.density_diffusion=0.0"
+VARIANTS = {"default": [], "reconstruction": [NO_DIFFUSION],
+            "monaghan-diffusion": ['numerics.av_switch="none"'],
+            "monaghan": ['numerics.av_switch="none"', NO_DIFFUSION],
+            "corrected": ['numerics.av_switch="none"', "numerics.solid_force_correction=true", NO_DIFFUSION]}
 
 
 def fem_reference_mm() -> tuple[float, float, str]:

@@ -29,7 +29,8 @@ def short_taylor_bar(t_end=4.0e-5, av_switch="none"):
 
     av_switch: the viscosity's limiter. The scene's own is "reconstruction"; these checks take Monaghan's plain
     term ("none") by default, with which the bar is at rest by 40 us (kinetic energy < 1 % of the impact's; with
-    the reconstruction it rings longer at this resolution, 1.6 %); the reconstruction has its own check."""
+    the reconstruction, before the scene's density diffusion, it rang longer at this resolution, 1.6 %); the
+    reconstruction has its own check. The scene's density diffusion (0.1) is on in both."""
     scene, _ = load_scene("taylor-bar-cu-146", [
         "discretisation.dx=6.35e-4", "discretisation.precision=float64", f"time.t_end={t_end}",
         "domain.upper=[1.2e-2, 1.4e-2]", "blocks[0].upper=[3.81e-3, 1.27e-2]", f'numerics.av_switch="{av_switch}"'])
@@ -116,7 +117,8 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     scene = short_taylor_bar()
     heights = [1.0e-3, 3.0e-3, 5.0e-3, 7.0e-3]
     obs = {"length": ob.bar_length(scene), "face": ob.bar_face_diameter(scene),
-           "profile": ob.bar_radius_at(scene, heights), "kinetic": ob.energy("kinetic")}
+           "profile": ob.bar_radius_at(scene, heights), "kinetic": ob.energy("kinetic"),
+           "p_max": ob.energy("p_max")}
     f = rollout_fn(scene, obs, checkpoint="step")
     p0 = f.built.params
     paths = [f"materials.copper-ofhc.{k}" for k in ("jc_a", "jc_b", "jc_n", "jc_c", "jc_m")]
@@ -124,8 +126,13 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     ke = float(out["kinetic"])
     ke0 = 0.5 * float(np.sum(np.asarray(f.built.particles.mass))) * 146.0**2
     print(f"bar at t_end: length {1e3 * float(out['length']):.3f} mm, face {1e3 * float(out['face']):.3f} mm, "
-          f"kinetic energy left {ke / ke0:.2e}, {int(out['steps'])} steps")
+          f"kinetic energy left {ke / ke0:.2e}, largest pressure {float(out['p_max']) / 1e9:.3f} GPa, "
+          f"{int(out['steps'])} steps")
     assert ke / ke0 < 0.01  # at rest
+    # The scene's density diffusion keeps the continuity density of the plastic foot free of the particle-scale
+    # checkerboard: at rest its pressure is of the order of the flow stress (0.59 GPa in float32; without the
+    # diffusion 6.5 GPa, and -12.7 GPa on the tension side)
+    assert float(out["p_max"]) < 1.5e9
 
     def stacked(o):
         return jnp.concatenate([o["length"][None], o["face"][None], o["profile"]])

@@ -41,7 +41,7 @@ def test_case_parameters_are_checked(case, override, msg):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="final length 19.94 mm vs 18.69 mm (+6.7 %) at R0/dx = 15; finite elements "
+@pytest.mark.xfail(strict=True, reason="final length 19.81 mm vs 18.69 mm (+6.0 %) at R0/dx = 15; finite elements "
                    "with the same constants give 19.81 mm (+6 %): the Johnson-Cook constants, not the numerics")
 def test_taylor_bar_matches_johnson_cook_1983():
     r = run_case("taylor-bar-cu-146")
@@ -53,11 +53,13 @@ def test_taylor_bar_matches_johnson_cook_1983():
 
 @pytest.mark.slow
 def test_steel_taylor_bar_matches_fem():
-    """At R0/dx = 16 with the reconstructed viscosity (the scene's): 26.54 mm (0.0 %) and a 10.95 mm face (-1.8 %)
-    against DynELA/Abaqus; with Monaghan's plain term the face was 10.26 mm (-8.0 %)."""
+    """At R0/dx = 16 with the scene's reconstructed viscosity and density diffusion: 26.66 mm (+0.45 %) and an
+    11.32 mm face (+1.5 %) against DynELA/Abaqus, energy error 0.20 % (stop 31, taylor_bar.simulate); without the
+    diffusion the energy error was 5.1 % (a few foot particles blew up at 77 us), with Monaghan's plain term the
+    face was 10.26 mm (-8.0 %). At rest: energy error and kinetic energy left under 1 % of the impact's."""
     r = run_case(STEEL_287.scene)
     print(r.summary(), r.details)
-    assert r.details["kinetic_energy_left"] < 0.01
+    assert r.details["kinetic_energy_left"] < 0.01 and r.details["energy_error"] < 0.01
     assert r.passed, r.summary()
 
 
@@ -86,29 +88,34 @@ def test_fem_steel_bar_matches_dynela_and_abaqus():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="at the scene's R0/dx = 15 the SPH face diameter is 11.46 mm vs the FEM's "
-                   "12.08 mm (-5.1 %, tolerance 5 %); the final length 19.94 vs 19.81 mm (+0.65 %)")
 def test_copper_taylor_bar_matches_fem():
+    """At the scene's R0/dx = 15 (reconstructed viscosity, density diffusion 0.1): 19.81 mm (-0.03 %) and an
+    11.83 mm face (-2.1 %) against the finite elements, energy error 0.06 % (stop 31); without the diffusion
+    +0.60 % and -6.5 %, which failed on the face."""
     r = run_case("taylor-bar-cu-146-fem")
     print(r.summary(), r.details)
     assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
+    assert r.details["energy_error"] < 0.01
     assert r.passed, r.summary()
 
 
 @pytest.mark.slow
 def test_copper_taylor_bar_matches_fem_at_r0_dx_30():
-    """At R0/dx = 30 (6000 particles, ~13 min on 2 cores): 19.92 mm (+0.54 %) and an 11.61 mm face (-3.9 %)
-    against the finite elements."""
+    """At R0/dx = 30 (6000 particles, ~15 min on 2 cores): 19.87 mm (+0.30 %) and a 12.03 mm face (-0.44 %)
+    against the finite elements, energy error 0.016 % (stop 31's resolution study; without the density diffusion
+    +0.58 % and -3.85 %)."""
     r = run_case("taylor-bar-cu-146-fem", ["discretisation.dx=0.000127"])
     print(r.summary(), r.details)
     assert r.details["fem"]["kinetic_energy_left"] < 0.01 and r.details["kinetic_energy_left"] < 0.01
+    assert r.details["energy_error"] < 0.01
     assert r.passed, r.summary()
 
 
 @pytest.mark.slow
 def test_fitted_copper_taylor_bar_matches_johnson_cook_1983():
-    """copper-ofhc-fit (fitted through the finite elements) in the SPH bar at R0/dx = 15 with the reconstructed
-    viscosity: 18.95 mm (+1.4 %) and a 10.37 mm face (-2.8 %) against the 1983 test (stop 30)."""
+    """copper-ofhc-fit (fitted through the finite elements) in the SPH bar at R0/dx = 15 with the scene's
+    reconstructed viscosity and density diffusion: 18.66 mm (-0.18 %) and a 10.43 mm face (-2.2 %) against the
+    1983 test (stop 31; without the diffusion 18.95 mm, +1.4 %, and 10.37 mm, -2.8 %)."""
     r = run_case("taylor-bar-cu-fit")
     print(r.summary(), r.details)
     assert r.details["kinetic_energy_left"] < 0.01
