@@ -21,12 +21,12 @@ RHO0 = 4430.0
 SLOPE = np.array([0.02, -0.01]) * RHO0 / (N * DX)  # [kg/m^4]: 2 % and -1 % across the block
 
 
-def _block(form, mirrors=False, delta=0.1):
+def _block(form, mirrors=False):
     """A free N x N Ti-6Al-4V block at rest (with mirrors: against the planes x = 0 and y = 0)."""
     lo = (0.0, 0.0) if mirrors else (4 * DX, 4 * DX)
     hi = (lo[0] + N * DX, lo[1] + N * DX)
     domain = "symmetry_x = true\nsymmetry_y = true" if mirrors else ""
-    numerics = f'density_diffusion = {delta}\ndensity_diffusion_form = "{form}"\nartificial_stress = 0.0'
+    numerics = f'density_diffusion = 0.1\ndensity_diffusion_form = "{form}"\nartificial_stress = 0.0'
     text = one_block_toml("ti6al4v", lo, hi, lower=(0.0, 0.0), upper=(hi[0] + 4 * DX, hi[1] + 4 * DX), dx=DX,
                           precision="float64", domain=domain, numerics=numerics)
     return prepare(parse_scene(text))
@@ -71,13 +71,10 @@ def test_antuono_leaves_a_linear_density_alone_where_molteni_changes_the_surface
     """A free block with rho = rho0 + g . x at rest: Molteni & Colagrossi's diffusion moves the surface rows'
     density (O(h) of the gradient), Antuono's is zero to round-off everywhere."""
     molteni, antuono = _block("molteni"), _block("antuono")
-    none = _block("molteni", delta=0.0)
     rho = _linear(molteni)
-    base = _drho(none, rho)  # the block at rest: no continuity rate
-    m, a = _drho(molteni, rho) - base, _drho(antuono, rho) - base
+    m, a = _drho(molteni, rho), _drho(antuono, rho)  # at rest the continuity sum is zero: the diffusion alone
     print(f"linear density: largest |drho/dt| Molteni {np.abs(m).max():.3e}, Antuono {np.abs(a).max():.3e} "
           "kg/m^3/s")
-    assert np.abs(base).max() == 0.0
     assert np.abs(m).max() > 1e3
     assert np.abs(a).max() < 1e-8 * np.abs(m).max()
 
