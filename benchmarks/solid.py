@@ -29,11 +29,11 @@ records the case's stepping wall time and its final length / face diameter
 errors, and plots |error| against wall time to ``benchmarks/results/solid_taylor.png``.
 
 **Resolution study** (``--only taylor-resolution``): the same copper bar at R0/dx = 6, 15, 30
-(``--taylor-ratios``) with the scene's numerics (``default``: the reconstructed viscosity), with Monaghan's
-plain viscosity (``monaghan``) and with that and the Bonet & Lok corrected force (``corrected``)
-(``--variants default monaghan corrected``), against the
-finite-element bar of the same constants (``taylor-bar-cu-146-fem``'s reference, read from
-``results/validation.jsonl``). Besides length and face it records whether the bar came to rest: the energy
+(``--taylor-ratios``) with the scene's numerics (``default``: the reconstructed viscosity with density
+diffusion) and the variants of ``VARIANTS`` (``--variants``), against the finite-element bar of the same
+constants (``taylor-bar-cu-146-fem``'s reference, read from ``results/validation.jsonl``); ``--bar steel``
+runs the 42CrMo4 bar against DynELA/Abaqus instead (section ``taylor_resolution_steel``). Besides length
+and face it records whether the bar came to rest: the energy
 error max |E(t) - E(0)| / E(0), the fastest particle at the end and the particles lost (left the box). Points
 are merged into the existing section by (variant, R0/dx), so a study can be run a part at a time.
 
@@ -63,6 +63,8 @@ from pathlib import Path
 from machine import machine_info
 from timing import child_point, warm_then_time
 
+from awj_jax import atomic
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 MATERIAL = "ti6al4v"
@@ -71,6 +73,9 @@ BLOCK_W = 5.0e-3  # half-width (plane strain) / radius (axisymmetric) [m]
 BLOCK_H = 20.0e-3  # height [m]
 
 TAYLOR_CASE = "taylor-bar-cu-146"
+# the resolution study's bars (--bar): the case's scene and the report section it goes to
+BARS = {"copper": ("taylor-bar-cu-146", "taylor_resolution"),
+        "steel": ("taylor-bar-42crmo4-287", "taylor_resolution_steel")}
 TAYLOR_R0 = 3.81e-3  # rod radius [m] (Johnson & Cook 1983 test: L0 25.4 mm, D0 7.62 mm), if the scene is absent
 
 GEOMETRIES = ("plane-strain", "axisymmetric")
@@ -171,12 +176,12 @@ def run_throughput(args) -> dict:
 # Taylor bar: speed against error
 
 
-def taylor_radius() -> float:
+def taylor_radius(case: str = TAYLOR_CASE) -> float:
     """Rod radius R0 [m]: from the case's scene (its solid block's width) when it loads, else TAYLOR_R0."""
     try:
         from awj_jax.config import load_scene
 
-        scene, _ = load_scene(TAYLOR_CASE)
+        scene, _ = load_scene(case)
     except Exception:  # the scene is not there (yet): the documented rod
         return TAYLOR_R0
     for b in scene.blocks:
@@ -244,16 +249,28 @@ def fem_reference_mm() -> tuple[float, float, str]:
     return 1e3 * length, 1e3 * diameter, "awj_jax.validation.taylor_fem (run now)"
 
 
-def resolution_point(ratio: float, variant: str) -> dict:
-    """One point of the resolution study (own process): the copper bar at dx = R0 / ratio."""
+def bar_reference(bar: str):
+    """The resolution study's reference of a bar: (length, face diameter) [mm] and where they come from:
+    copper, the finite-element bar of the same constants (:func:`fem_reference_mm`); steel, DynELA/Abaqus."""
+    if bar == "copper":
+        return fem_reference_mm()
+    from awj_jax.validation.taylor_bar import STEEL_287
+
+    return STEEL_287.length_mm, STEEL_287.diameter_mm, STEEL_287.source
+
+
+def resolution_point(ratio: float, variant: str, bar: str = "copper") -> dict:
+    """One point of the resolution study (own process): the bar (copper or steel) at dx = R0 / ratio."""
     import numpy as np
 
     from awj_jax.validation import taylor_bar
 
-    dx = taylor_radius() / ratio
+    case = BARS[bar][0]
+    dx = taylor_radius(case) / ratio
     overrides = [f"discretisation.dx={dx!r}", *VARIANTS[variant]]
     t0 = time.perf_counter()
-    scene, res, length, diameter = taylor_bar.simulate(overrides)
+    ref = taylor_bar.COPPER_146 if bar == "copper" else taylor_bar.STEEL_287
+    scene, res, length, diameter = taylor_bar.simulate(overrides, ref=ref)
     parts, d = res.state.particles, res.diagnostics
     active = np.asarray(parts.active)
     speed = np.linalg.norm(np.asarray(parts.v, dtype=np.float64), axis=1)
@@ -273,13 +290,13 @@ def resolution_point(ratio: float, variant: str) -> dict:
 def run_taylor_resolution(args, old: dict | None, save) -> dict:
     """The resolution study section, passed to ``save`` after each point; points of ``old`` not rerun are
     kept."""
-    length_ref, face_ref, source = fem_reference_mm()
+    length_ref, face_ref, source = bar_reference(args.bar)
     points = {(p["variant"], p["r0_over_dx"]): p for p in (old or {}).get("points", [])}
     load0 = load_average()
 
     def section():
         return {"machine": machine_info(), "note": args.note, "load_average_before": load0,
-                "load_average_after": load_average(), "case": TAYLOR_CASE,
+                "load_average_after": load_average(), "case": BARS[args.bar][0],
                 "fem_reference": {"final_length_mm": length_ref, "face_diameter_mm": face_ref, "source": source},
                 "variants": {k: VARIANTS[k] for k in sorted({v for v, _ in points})},
                 "points": sorted(points.values(), key=lambda p: (p["variant"], p["r0_over_dx"]))}
@@ -287,7 +304,7 @@ def run_taylor_resolution(args, old: dict | None, save) -> dict:
     for variant in args.variants:
         for ratio in args.taylor_ratios:
             try:
-                p = _child(["--resolution-point", repr(ratio), variant])
+                p = _child(["--resolution-point", repr(ratio), variant, args.bar])
             except RuntimeError as exc:  # an unstable run (the runner's guards stop it): a measured result
                 points[(variant, ratio)] = {"variant": variant, "r0_over_dx": ratio, "failed": str(exc)[-600:],
                                             "load_average_after": load_average()}
@@ -386,10 +403,13 @@ def markdown(report: dict) -> str:
                          f"{_fmt(p['face_diameter_mm'])} | {_pct(p['diameter_error'])} | "
                          f"{'pass' if p['passed'] else 'FAIL'} |")
         lines.append("")
-    tr = report.get("taylor_resolution")
-    if tr:
+    for key in ("taylor_resolution", "taylor_resolution_steel"):
+        tr = report.get(key)
+        if not tr:
+            continue
         ref = tr["fem_reference"]
-        lines += [f"Resolution study, `{tr['case']}` against the finite elements ({ref['final_length_mm']:.2f} mm, "
+        against = "the finite elements" if key == "taylor_resolution" else ref["source"]
+        lines += [f"Resolution study, `{tr['case']}` against {against} ({ref['final_length_mm']:.2f} mm, "
                   f"face {ref['face_diameter_mm']:.2f} mm). Machine: {tr['machine']['cpu']} "
                   f"({tr['machine']['cores']} cores); load {tr.get('load_average_before')} -> "
                   f"{tr.get('load_average_after')}" + (f"; {tr['note']}" if tr.get("note") else "") + ".", "",
@@ -433,7 +453,10 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", action="store_true", help="print the tables of an existing --out JSON and exit")
     ap.add_argument("--point", nargs=4, metavar=("GEOMETRY", "SIZE", "DTYPE", "STEPS"), help=argparse.SUPPRESS)
     ap.add_argument("--taylor-point", metavar="RATIO", help=argparse.SUPPRESS)
-    ap.add_argument("--resolution-point", nargs=2, metavar=("RATIO", "VARIANT"), help=argparse.SUPPRESS)
+    ap.add_argument("--bar", choices=sorted(BARS), default="copper",
+                    help="bar of the resolution study: copper (against the finite elements, section "
+                    "taylor_resolution) or steel (against DynELA/Abaqus, section taylor_resolution_steel)")
+    ap.add_argument("--resolution-point", nargs=3, metavar=("RATIO", "VARIANT", "BAR"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
     if args.markdown:
@@ -447,7 +470,8 @@ def main(argv=None) -> int:
         print(json.dumps(taylor_point(float(args.taylor_point), args.taylor_set), default=str))
         return 0
     if args.resolution_point:  # child process: one point of the resolution study, JSON on stdout
-        print(json.dumps(resolution_point(float(args.resolution_point[0]), args.resolution_point[1])))
+        ratio, variant, bar = args.resolution_point
+        print(json.dumps(resolution_point(float(ratio), variant, bar)))
         return 0
 
     args.sizes = args.sizes or ([400] if args.quick else [5000, 20000])
@@ -473,13 +497,15 @@ def main(argv=None) -> int:
             taylor_plot(report["taylor"], Path(args.plot))
             print(f"wrote {args.plot}")
     if args.only == "taylor-resolution":
-        def save(section):  # after every point: a long study keeps what it measured
-            report["taylor_resolution"] = section
-            out.write_text(json.dumps(report, indent=2, default=str))
+        key = BARS[args.bar][1]
 
-        run_taylor_resolution(args, report.get("taylor_resolution"), save)
+        def save(section):  # after every point: a long study keeps what it measured
+            report[key] = section
+            atomic.write_text(out, json.dumps(report, indent=2, default=str))
+
+        run_taylor_resolution(args, report.get(key), save)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=2, default=str))
+    atomic.write_text(out, json.dumps(report, indent=2, default=str))
     print(f"wrote {out}")
     return 0
 
