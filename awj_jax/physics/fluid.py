@@ -3,7 +3,9 @@
 One evaluation, in order: the density by kernel summation (``model.summation_density``), pressure and
 sound speed from the EOS, the wall (Adami) and rigid-node extrapolation (physics/walls.py), the
 per-particle :class:`~awj_jax.physics.pair_inputs.PairInputs`, the Balsara factor (physics/balsara.py),
-the corrected-gradient moments (physics/force_correction.py, numerics.solid_force_correction), the
+the reconstructed viscosity's velocity gradient (physics/av_reconstruction.py), the renormalised density
+gradient of Antuono's density diffusion (physics/density_gradient.py), the corrected-gradient moments
+(physics/force_correction.py, numerics.solid_force_correction), the
 pair pass (physics/pair_terms.py, with the ghosts of the symmetry planes, physics/mirrors.py) and the
 shifting (physics/shifting.py), the contact forces (physics/contact.py), the stress rate
 (physics/solid.py), then the per-particle terms below and the rigid nodes' force.
