@@ -136,7 +136,7 @@ class Model:
     capacity_multiplier  neighbour-list head-room
     shifting       compile particle shifting (coefficient Params.numerics.shifting), physics/shifting.py
     density_diffusion  compile Molteni & Colagrossi's density diffusion (Params.numerics.density_diffusion)
-    density_diffusion_renormalised  with Antuono's renormalised density gradients (numerics.density_diffusion_form)
+    density_diffusion_renormalised  density_diffusion with Antuono's renormalised gradients (density_diffusion_form)
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
     row_block      rows per block of the pair passes (0: all rows at once)
     parking        neighbour-list parking slots for inactive particles (N; 0: none)

@@ -114,6 +114,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
     size = scene.domain.size
     domain = Domain(box=(float(size[0]), float(size[1])),
                     periodic=(scene.domain.periodic_x, scene.domain.periodic_y))
+    diffusion = n.density_diffusion > 0.0 and n.density != "summation"
     return Model(
         domain=domain,
         kernel=scene.discretisation.kernel,
@@ -129,8 +130,8 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         skin=float(n.skin_factor * SUPPORT * h),
         capacity_multiplier=n.capacity_multiplier,
         shifting=n.shifting > 0.0,
-        density_diffusion=n.density_diffusion > 0.0 and n.density != "summation",
-        density_diffusion_renormalised=n.density_diffusion_form == "antuono",
+        density_diffusion=diffusion,
+        density_diffusion_renormalised=diffusion and n.density_diffusion_form == "antuono",
         summation_density=n.density == "summation",
         row_block=resolve_row_block(n.row_block),
         parking=int(n_particles),

@@ -30,3 +30,16 @@ def totals(state):
 def box(n=16, overrides=(), **kw):
     scene = parse_scene(periodic_box_toml(n=n, **kw), overrides)
     return scene, prepare(scene)
+
+
+def run_pre_pass(prep, particles, pre_pass):
+    """``pre_pass(model, inp, particles, idx, pairs_of)`` of physics/ (a corrected-gradient pass) on the plane-strain
+    pair inputs of ``particles`` (eta = rho, no pressure; a fresh neighbour list of ``prep``'s model)."""
+    from awj_jax.physics.pair_inputs import PairInputs
+    from awj_jax.physics.pairs import build_pairs
+
+    model, p = prep.built.model, particles
+    inp = PairInputs(mass=p.mass, rho=p.rho, c=p.c, vx=p.v[:, 0], vy=p.v[:, 1], ux=p.v[:, 0], uy=p.v[:, 1],
+                     mat=p.mat, moving=p.moving, eta=p.rho, Ap=jnp.zeros_like(p.rho))
+    idx = model.search.allocate(p.x).idx
+    return pre_pass(model, inp, p, idx, lambda ib, r: build_pairs(model, p.x, p.active, ib, r))

@@ -5,15 +5,13 @@ particle-scale (odd-even) mode; momentum and energy conserved, and the term diss
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import box
+from helpers import box, run_pre_pass
 from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
 from awj_jax.physics import av_reconstruction
-from awj_jax.physics.pair_inputs import PairInputs
 from awj_jax.physics.pair_terms import RECONSTRUCTION_CAP
-from awj_jax.physics.pairs import build_pairs
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 
@@ -96,15 +94,10 @@ def test_the_pre_pass_gradient_is_exact_for_a_linear_field(x64):
     """The pre-pass's corrected gradient G of v = G0 x equals G0 at every particle of a free block, its
     surface and corner rows included (the corrected gradient's moment matrix)."""
     prep = _block("reconstruction")
-    model, p = prep.built.model, prep.built.particles
+    p = prep.built.particles
     G0 = RATE * np.array([[-1.0, 0.3], [0.2, -0.5]])
     v = np.asarray(p.x) @ G0.T
-    p = replace(p, v=jnp.asarray(v))
-    inp = PairInputs(mass=p.mass, rho=p.rho, c=p.c, vx=p.v[:, 0], vy=p.v[:, 1], ux=p.v[:, 0], uy=p.v[:, 1],
-                     mat=p.mat, moving=p.moving, eta=p.rho, Ap=jnp.zeros_like(p.rho))
-    idx = model.search.allocate(p.x).idx
-    G = np.asarray(av_reconstruction.velocity_gradient(
-        model, inp, p, idx, lambda ib, r: build_pairs(model, p.x, p.active, ib, r)))
+    G = np.asarray(run_pre_pass(prep, replace(p, v=jnp.asarray(v)), av_reconstruction.velocity_gradient))
     err = np.abs(G - G0.reshape(1, 4)).max() / RATE
     print(f"pre-pass gradient of a linear field: worst relative error {err:.1e} over {len(G)} particles")
     assert err < 1e-10

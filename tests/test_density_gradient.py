@@ -6,13 +6,12 @@ surfaces; both diffuse the particle-scale checkerboard, exchanging density withi
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import run_pre_pass
 from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
 from awj_jax.physics import density_gradient
-from awj_jax.physics.pair_inputs import PairInputs
-from awj_jax.physics.pairs import build_pairs
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 
@@ -52,14 +51,9 @@ def test_the_gradient_of_a_linear_density_is_exact(x64, mirrors):
     mirror planes the field is taken even across them (rho depends on |x|, |y|), so the gradient is exact
     there too."""
     prep = _block("antuono", mirrors)
-    model, p = prep.built.model, prep.built.particles
     rho = _linear(prep, centre=np.zeros(2) if mirrors else None)
-    p = replace(p, rho=jnp.asarray(rho))
-    inp = PairInputs(mass=p.mass, rho=p.rho, c=p.c, vx=p.v[:, 0], vy=p.v[:, 1], ux=p.v[:, 0], uy=p.v[:, 1],
-                     mat=p.mat, moving=p.moving, eta=p.rho, Ap=jnp.zeros_like(p.rho))
-    idx = model.search.allocate(p.x).idx
-    g = np.asarray(density_gradient.density_gradient(
-        model, inp, p, idx, lambda ib, r: build_pairs(model, p.x, p.active, ib, r)))
+    p = replace(prep.built.particles, rho=jnp.asarray(rho))
+    g = np.asarray(run_pre_pass(prep, p, density_gradient.density_gradient))
     x = np.asarray(p.x)
     inner = np.all((x > 2.6 * DX) & (x < N * DX - 2.6 * DX), axis=1) if mirrors else np.ones(len(x), bool)
     err = np.abs(g[inner] - SLOPE).max() / np.abs(SLOPE).max()

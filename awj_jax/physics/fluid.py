@@ -104,7 +104,7 @@ def rates(model, params, parts, idx, accel=None):
         inp = replace(inp, balsara=balsara_lib.factor(model, inp, parts, idx, pairs_of))
     if model.av_reconstruction and model.artificial_viscosity:
         inp = replace(inp, vgrad=av_reconstruction.velocity_gradient(model, inp, parts, idx, pairs_of))
-    if model.density_diffusion and model.density_diffusion_renormalised:
+    if model.density_diffusion_renormalised:  # (set only with density_diffusion)
         inp = replace(inp, rho_grad=density_gradient.density_gradient(model, inp, parts, idx, pairs_of))
     minv = None
     if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
