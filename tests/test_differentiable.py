@@ -37,6 +37,20 @@ def short_taylor_bar(t_end=4.0e-5, av_switch="none"):
     return scene
 
 
+# What plan_rollout(build(scene), t_end) gives for the scenes of the finite-difference checks below, which
+# take it as given: its host run compiles the chunked step once and again at each reallocation of the
+# neighbour list (12 to 47 s a check on 2 cores; the Taylor bar's list reallocates twice, the short cut's
+# once). A plan that has become too small overflows or stops short of t_end, and checked() raises a
+# RolloutError naming it: then plan_rollout the scene again and put its figures here. plan_rollout itself
+# is run by test_gradients_are_finite_at_isotropic_stress_and_interfaces and the fit's test.
+PLANS = {
+    "taylor": RolloutPlan(t_end=4.0e-5, n_steps=930, width=50, cell_capacity=19, planned_steps=775),
+    "crater": RolloutPlan(t_end=2.0e-7, n_steps=248, width=38, cell_capacity=19, planned_steps=206),
+    "damage": RolloutPlan(t_end=1.5e-7, n_steps=191, width=38, cell_capacity=19, planned_steps=159),
+    "short_cut": RolloutPlan(t_end=1.2e-7, n_steps=125, width=48, cell_capacity=20, planned_steps=104),
+}
+
+
 def forward(f, paths):
     """(jit(f), its checked output at the scene's parameters with adaptive steps). The adaptive run is a replay
     of an all-adaptive sequence (every dt <= 0) with ``paths`` set as :func:`jacobian_vs_fd` sets them (a leaf
@@ -50,11 +64,13 @@ def forward(f, paths):
 
 
 def jacobian_vs_fd(fj, f, stack, p0, paths, dts):
-    """(J by forward mode (Q, P), central differences (S, Q, P) at the S = len(REL_STEPS) steps, values (Q,))
-    of ``stack(f(params, dts))``, the stacked outputs; ``fj`` is :func:`forward`'s jit(f), which runs the
-    differences. J and the differences are per relative change of each parameter, |theta_k| d y_q / d theta_k,
-    so that the floors below compare columns of different units (Pa, m/s, 1) on one scale; with raw units a
-    Pa column sat 1e7 below a m/s one and was never checked.
+    """(J by forward mode (Q, P), central differences (S, Q, P) at the S = len(REL_STEPS) steps) of
+    ``stack(f(params, dts))``, the stacked outputs; ``fj`` is :func:`forward`'s jit(f), which runs the
+    differences. J is taken column by column, one jax.jvp per parameter through one compiled program (it
+    compiles in about half the time of jacfwd's vmapped program: 27 against 58 s with the crater's three
+    columns, and the two agree to 5e-21 of 2.4e-5). J and the differences are per relative change of each
+    parameter, |theta_k| d y_q / d theta_k, so that the floors below compare columns of different units (Pa,
+    m/s, 1) on one scale; with raw units a Pa column sat 1e7 below a m/s one and was never checked.
 
     A column is differenced at REL_STEPS[0], and at each next step only while some output of it disagrees
     with J by more than TOLERANCE (the steps not taken are NaN): a step that straddles a kink (1e-6 on the
@@ -69,7 +85,8 @@ def jacobian_vs_fd(fj, f, stack, p0, paths, dts):
         return np.asarray(stack(fj(at(theta), dts)))
 
     theta_abs = np.abs(theta0)
-    J = np.asarray(jax.jit(jax.jacfwd(lambda theta: stack(f(at(theta), dts))))(jnp.asarray(theta0)))
+    jvp = jax.jit(lambda theta, t: jax.jvp(lambda th: stack(f(at(th), dts)), (theta,), (t,))[1])
+    J = np.stack([np.asarray(jvp(jnp.asarray(theta0), jnp.asarray(e))) for e in np.eye(len(paths))], axis=1)
     fd = np.full((len(REL_STEPS),) + J.shape, np.nan)
     for k in range(len(paths)):
         for i, rel in enumerate(REL_STEPS):
@@ -82,7 +99,7 @@ def jacobian_vs_fd(fj, f, stack, p0, paths, dts):
                 break
             if i + 1 < len(REL_STEPS):
                 print(f"  d / d {paths[k]}: {int(np.sum(off))} output(s) differenced again at {REL_STEPS[i + 1]:g}")
-    return J * theta_abs, fd * theta_abs, value(theta0)
+    return J * theta_abs, fd * theta_abs
 
 
 def assert_close(J, fd, names, paths, floor=0.0):
@@ -111,7 +128,8 @@ def assert_close(J, fd, names, paths, floor=0.0):
     return worst
 
 
-# In CI (issue 15): 118 s in the suite on 2 cores (stop 29's clean-clone run), 1.8 GB
+# In CI (issue 15): 118 s in the suite on 2 cores (stop 29's clean-clone run), 1.8 GB. Alone on 2 shared cores:
+# 119 s before the given plan and the per-column jvp, 84 s after (same figures: worst 1.5e-6 against 1e-4)
 def test_taylor_bar_gradients_match_finite_differences(x64):
     """d(final length, face diameter, radius profile)/d(A, B, n, C, m) of a coarse bar run to rest."""
     scene = short_taylor_bar()
@@ -119,7 +137,7 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     obs = {"length": ob.bar_length(scene), "face": ob.bar_face_diameter(scene),
            "profile": ob.bar_radius_at(scene, heights), "kinetic": ob.energy("kinetic"),
            "p_max": ob.energy("p_max")}
-    f = rollout_fn(scene, obs, checkpoint="step")
+    f = rollout_fn(scene, obs, plan=PLANS["taylor"], checkpoint="step")
     p0 = f.built.params
     paths = [f"materials.copper-ofhc.{k}" for k in ("jc_a", "jc_b", "jc_n", "jc_c", "jc_m")]
     fj, out = forward(f, paths)
@@ -137,7 +155,7 @@ def test_taylor_bar_gradients_match_finite_differences(x64):
     def stacked(o):
         return jnp.concatenate([o["length"][None], o["face"][None], o["profile"]])
 
-    J, fd, values = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
+    J, fd = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     assert np.all(np.isfinite(J))
     names = ["length", "face"] + [f"r({1e3 * z:g} mm)" for z in heights]
     assert_close(J, fd, names, paths, floor=1e-3)
@@ -158,7 +176,7 @@ def test_reconstructed_viscosity_gradients_match_finite_differences(x64):
     def stacked(o):
         return jnp.stack([o["length"], o["face"]])
 
-    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
+    J, fd = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     assert np.all(np.isfinite(J))
     assert_close(J, fd, ["length", "face"], paths, floor=1e-3)
     assert J[0, 0] > 0.0  # a stronger copper shortens less
@@ -238,11 +256,12 @@ def _crater_observables(scene, weight=None):
             "depth": ob.crater_depth(scene, cols, weight=weight)}
 
 
-# In CI (issue 15): 99 s in the suite on 2 cores (stop 29's clean-clone run), 1.9 GB
+# In CI (issue 15): 99 s in the suite on 2 cores (stop 29's clean-clone run), 1.9 GB. Alone on 2 shared cores:
+# 101 s before the given plan and the per-column jvp, 48 s after (same figures: worst 3.9e-6 against 1e-4)
 def test_crater_gradients_match_finite_differences(x64):
     """d(crater profile, depth)/d(A, B, C) of a grain impact into TC4 (plain damage model)."""
     scene = crater_scene()
-    f = rollout_fn(scene, _crater_observables(scene), checkpoint="none")
+    f = rollout_fn(scene, _crater_observables(scene), plan=PLANS["crater"], checkpoint="none")
     p0 = f.built.params
     paths = [f"materials.ti6al4v.{k}" for k in ("jc_a", "jc_b", "jc_c")]
     fj, out = forward(f, paths)
@@ -252,13 +271,14 @@ def test_crater_gradients_match_finite_differences(x64):
     def stacked(o):
         return jnp.concatenate([o["profile"], o["depth"][None]])
 
-    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
+    J, fd = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     names = [f"y({1e6 * c:+.0f} um)" for c in CRATER_COLUMNS] + ["depth"]
     assert_close(J, fd, names, paths, floor=1e-3)
     assert J[-1, 0] < 0.0  # a stronger target: a shallower crater
 
 
-# In CI (issue 15): 83 s in the suite on 2 cores (stop 29's clean-clone run), 2.0 GB
+# In CI (issue 15): 83 s in the suite on 2 cores (stop 29's clean-clone run), 2.0 GB. Alone on 2 shared cores:
+# 89 s before the given plan and the per-column jvp, 43 s after (same figures: worst 1.8e-5 against 1e-4)
 def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     """With numerics.damage_band the damage constants act smoothly: d(crater)/d(D1, D2) against finite
     differences; the plain model's derivative is zero (failure is a switch)."""
@@ -270,7 +290,7 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
         s = state.particles.solid
         return 1.0 - damage.softening(s.damage, s.failed, 0.6)
 
-    f = rollout_fn(scene, _crater_observables(scene, weight), checkpoint="none")
+    f = rollout_fn(scene, _crater_observables(scene, weight), plan=PLANS["damage"], checkpoint="none")
     p0 = f.built.params
     paths = ["materials.ti6al4v.jc_d1", "materials.ti6al4v.jc_d2"]
     fj, out = forward(f, paths)
@@ -278,13 +298,14 @@ def test_smooth_damage_relaxation_gives_damage_constants_a_gradient(x64):
     def stacked(o):
         return jnp.concatenate([o["profile"], o["depth"][None]])
 
-    J, fd, _ = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
+    J, fd = jacobian_vs_fd(fj, f, stacked, p0, paths, out["dt"])
     names = [f"y({1e6 * c:+.0f} um)" for c in CRATER_COLUMNS] + ["depth"]
     assert np.abs(J).max() > 0.0
     assert_close(J, fd, names, paths, floor=1e-2)
 
 
-# In CI (issue 15): 171 s in the suite on 2 cores (stop 29's clean-clone run), 2.3 GB
+# In CI (issue 15): 171 s in the suite on 2 cores (stop 29's clean-clone run), 2.3 GB. Alone on 2 shared cores:
+# 146 s before the given plan and the per-column jvp, 77 s after (same figures: worst 8.7e-8 against 1e-4)
 def test_short_cut_kerf_gradient_matches_finite_differences(x64):
     """d(smooth kerf profile)/d(TC4 A, jet speed) of the default cutting scene, coarse and short. By t_end the
     water hammer has made about 190 target particles yield, so d/dA is that of a plastic dent (about a fifth
@@ -292,11 +313,12 @@ def test_short_cut_kerf_gradient_matches_finite_differences(x64):
     scene, _ = load_scene("cutting", ["discretisation.dx=2e-5", "discretisation.precision=float64",
                                       "time.t_end=1.2e-7"])
     cols = np.linspace(-2.0e-4, 2.0e-4, 9) + 4.5e-4
-    f = rollout_fn(scene, {"profile": ob.surface_profile_smooth(scene, cols)}, checkpoint="none")
+    f = rollout_fn(scene, {"profile": ob.surface_profile_smooth(scene, cols)}, plan=PLANS["short_cut"],
+                   checkpoint="none")
     p0 = f.built.params
     paths = ["materials.ti6al4v.jc_a", "blocks.jet.velocity[1]"]
     fj, out = forward(f, paths)
-    J, fd, values = jacobian_vs_fd(fj, f, lambda o: o["profile"], p0, paths, out["dt"])
+    J, fd = jacobian_vs_fd(fj, f, lambda o: o["profile"], p0, paths, out["dt"])
     names = [f"y({1e6 * (c - 4.5e-4):+.0f} um)" for c in cols]
     assert_close(J, fd, names, paths, floor=1e-2)
     assert np.abs(J[:, 1]).max() > 0.0
