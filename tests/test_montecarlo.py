@@ -22,11 +22,16 @@ from awj_jax.material_record import ATTRS, read_record
 from awj_jax.montecarlo import KERF_RULE, METRICS, read_monte_carlo, summarize
 
 
+# Lists twice as wide as needed: nothing overflows. With the default head-room (1.25) the resumed batch
+# [2] overflowed and compiled its chunk again (the fixture took 97 s alone on 2 shared cores; 70 s
+# without); a batch's overflow is checked by the slow tests (test_batch's overflowing member, the SIGKILL
+# resume across an overflow below).
 @pytest.fixture(scope="module")
 def mc_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("mc")
     scene = d / "tiny.toml"
-    scene.write_text(tiny_toml("float32", 1.2e-7))
+    scene.write_text(tiny_toml("float32", 1.2e-7).replace("sort_every_chunks = 0", "sort_every_chunks = 0\n"
+                                                          "capacity_multiplier = 2.0"))
     out = d / "tiny_mc.h5"
     assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "2", "--out", str(out), "--quiet"]) == 0
     first = read_monte_carlo(out)
