@@ -50,7 +50,8 @@ crossings agree to 0.1 %; energy = kinetic + elastic, largest |E(t) - E(0)| / E(
     updated-Lagrangian, plain gradient        1.33    1.27    -       -
     updated-Lagrangian, corrected force       1.152   1.092   1.066   1.049    (first zero crossing x 2)
       (numerics.solid_force_correction, Bonet & Lok; fit 1.154 at H/dx 6 and 1.052 at 16, where the run covers
-      1.24 periods; wall 229 / 133 / 363 / 463 s, load 3-13)
+      1.24 periods; wall 229 / 133 / 363 / 463 s, load 3-13; at H/dx 20 fit 1.054, zero crossing 1.051,
+      4200 particles, 56 487 steps, 495 s: the error stops falling near 5 %)
 
 The TL plate converges; the full case (H/dx = 10) measures 0.2618 s, +3.1 %. With the linear correction the
 one-sided neighbourhood at the free surfaces misses part of the bending strain (the discrete energy of an
