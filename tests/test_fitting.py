@@ -181,3 +181,47 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
     assert res["loss_final"] < 0.5 * len(cols)  # the profile is matched to within its sigma
     for suffix in (".h5", ".json", "_loss.png", "_data.png"):
         assert (tmp_path / "out" / f"twin{suffix}").stat().st_size > 0
+
+
+@pytest.mark.slow  # 240 s on 2 cores (stop 32): every evaluation is a vmapped rollout of the two layouts. Measured:
+# 30 % in A moves the mean profile by 0.131 um (13 sigma); loss 171.5 -> 2.0e-10 in 4 L-BFGS iterations, A to
+# -0.000 %, standard deviation 12.2 MPa (1.2 %)
+def test_ensemble_twin_recovers_the_strength_from_the_mean_profile(tmp_path, x64):
+    """A fit to an ensemble-mean profile (FIT.toml ``seeds``): the mean kerf-surface profile of two random grain
+    layouts of the short cut, made with TC4's A; a fit of A alone from 30 % off recovers it within 2 %, and the
+    loss falls by three orders of magnitude. The data are ensemble means, so the fit sees neither layout alone."""
+    from awj_jax.fitting.problem import FitProblem
+    from awj_jax.fitting.run import run_fit
+    from awj_jax.fitting.spec import FitSpec
+    from awj_jax.schema import load
+
+    a_true = 1060e6
+    cols = np.linspace(-2.0e-4, 2.0e-4, 9)
+    spec = load(FitSpec, {
+        "name": "ensemble-twin", "scene": "cutting", "optimizer": "lbfgs", "iterations": 4, "seeds": [1, 2],
+        "set": ["discretisation.dx=2e-5", "discretisation.precision=float64", "time.t_end=1.2e-7"],
+        "parameters": [{"path": "materials.ti6al4v.jc_a", "lower": 0.3 * a_true, "upper": 3.0 * a_true,
+                        "initial": 1.3 * a_true}],
+        "experiments": [{"name": "600 m/s", "data": [
+            {"observable": "surface_profile", "csv": "mean.csv", "units": "um", "sigma": 0.01}]}]})
+    csv = tmp_path / "mean.csv"
+
+    def write_profile(y):
+        csv.write_text("x [um],y [um]\n" + "".join(f"{1e6 * c:.6f},{1e6 * v:.9f}\n" for c, v in zip(cols, y)))
+
+    write_profile(np.zeros_like(cols))  # placeholder, to load the problem and make the data with it
+    problem = FitProblem.load(spec, tmp_path)
+    twin = problem.predictions(problem.space.u(np.array([a_true])))[0][0]
+    start = problem.predictions(problem.space.u(np.array([1.3 * a_true])))[0][0]
+    print(f"mean profile [um] at A: {np.round(1e6 * twin, 4)}; at 1.3 A, largest change "
+          f"{1e6 * np.abs(start - twin).max():.4f} um")
+    assert np.abs(start - twin).max() > 5 * 0.01e-6  # the data see A: 30 % moves the mean profile by > 5 sigma
+    write_profile(twin)
+    problem.set_measured(0, 0, twin)
+    res = run_fit(spec, out=tmp_path / "out" / "ensemble", progress=False, problem=problem, base=tmp_path)
+    fitted = res["parameters"]["materials.ti6al4v.jc_a"]
+    err = fitted["fitted"] / a_true - 1.0
+    print(f"loss {res['loss_initial']:.4g} -> {res['loss_final']:.4g} in {res['iterations']} iterations "
+          f"({res['stopped']}); A fitted {fitted['fitted']:.6g} ({100 * err:+.3f} %), std {fitted['std']:.3g} Pa")
+    assert abs(err) < 0.02
+    assert res["loss_final"] < 1e-3 * res["loss_initial"]
