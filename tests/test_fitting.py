@@ -97,6 +97,36 @@ def test_bounded_space_maps_every_u_inside_and_back(x64):  # the fit runs in flo
         sp.u(np.array([5e8, 0.3]))
 
 
+@pytest.mark.parametrize("optimizer, iterations, learning_rate", [("lbfgs", 30, 0.05), ("adam", 400, 0.05)])
+def test_both_optimisers_reach_the_minimum_of_a_bounded_loss(x64, optimizer, iterations, learning_rate):
+    """minimise() with optax L-BFGS (host line search) and optax Adam on an ill-scaled quadratic in theta with a
+    known minimum inside the bounds (log and linear coordinates): both reach it, the history starts at u0 and
+    keeps one record per iteration, and the loss never ends above where it started."""
+    import jax
+    import jax.numpy as jnp
+
+    from awj_jax.fitting.optimise import minimise
+
+    sp = Space(lower=(1e7, 0.05), upper=(4e8, 1.5), log=(True, False))
+    best = np.array([9e7, 0.31])
+
+    def loss(u):
+        t = sp.theta(u)
+        return 0.5 * (jnp.log(t[0] / best[0]) / 0.1) ** 2 + 0.5 * ((t[1] - best[1]) / 0.01) ** 2
+
+    vg = jax.jit(jax.value_and_grad(loss))
+    u0 = sp.u(np.array([2e8, 1.0]))
+    u, hist = minimise(vg, jax.jit(loss), u0, sp, optimizer=optimizer, iterations=iterations,
+                       learning_rate=learning_rate, tolerance=1e-10)
+    theta = np.asarray(sp.theta(u))
+    print(f"{optimizer}: {len(hist.loss) - 1} iterations ({hist.stopped}), loss {hist.loss[0]:.4g} -> "
+          f"{min(hist.loss):.3g}, theta {theta}, {hist.evaluations[-1]} evaluations")
+    np.testing.assert_allclose(hist.u[0], u0)
+    assert len(hist.loss) == len(hist.theta) == len(hist.grad_norm) == len(hist.evaluations)
+    assert min(hist.loss) <= hist.loss[0] and min(hist.loss) < 1e-6
+    np.testing.assert_allclose(theta, best, rtol=1e-4)
+
+
 @pytest.mark.parametrize("path, msg", [
     ("materials.copper-ofhc.jc_d1", "no failure model"),
     ("numerics.contact_exponent", "not compiled"),
