@@ -97,6 +97,11 @@ def test_bounded_space_maps_every_u_inside_and_back(x64):  # the fit runs in flo
         sp.u(np.array([5e8, 0.3]))
 
 
+def write_profile_csv(path, cols, y):
+    """A measured-profile CSV (x [um], y [um]) of the columns ``cols`` and heights ``y`` [m] for a twin fit."""
+    path.write_text("x [um],y [um]\n" + "".join(f"{1e6 * c:.6f},{1e6 * v:.9f}\n" for c, v in zip(cols, y)))
+
+
 @pytest.mark.parametrize("optimizer, iterations, learning_rate", [("lbfgs", 30, 0.05), ("adam", 400, 0.05)])
 def test_both_optimisers_reach_the_minimum_of_a_bounded_loss(x64, optimizer, iterations, learning_rate):
     """minimise() with optax L-BFGS (host line search) and optax Adam on an ill-scaled quadratic in theta with a
@@ -168,15 +173,11 @@ def test_identical_twin_crater_recovers_what_the_data_constrain(tmp_path, x64):
         "experiments": [{"name": "170 m/s", "data": [
             {"observable": "surface_profile", "csv": "twin.csv", "units": "um", "sigma": 0.05}]}]})
     csv = tmp_path / "twin.csv"
-
-    def write_profile(y):
-        csv.write_text("x [um],y [um]\n" + "".join(f"{1e6 * c:.6f},{1e6 * v:.9f}\n" for c, v in zip(cols, y)))
-
-    write_profile(np.zeros_like(cols))  # placeholder, to load the problem and make the twin's data with it
+    write_profile_csv(csv, cols, np.zeros_like(cols))  # placeholder: load the problem, make the data
     problem = FitProblem.load(spec, tmp_path)
     u_true = problem.space.u(np.array(list(true.values())))
     twin = problem.predictions(u_true)[0][0]
-    write_profile(twin)
+    write_profile_csv(csv, cols, twin)
     problem.set_measured(0, 0, twin)  # the data are an argument of the compiled programs: nothing recompiles
     with pytest.raises(ValueError, match=r"experiments\[0\]\.data\[0\]"):
         problem.set_measured(0, 0, twin[:3])
@@ -235,18 +236,14 @@ def test_ensemble_twin_recovers_the_strength_from_the_mean_profile(tmp_path, x64
         "experiments": [{"name": "600 m/s", "data": [
             {"observable": "surface_profile", "csv": "mean.csv", "units": "um", "sigma": 0.01}]}]})
     csv = tmp_path / "mean.csv"
-
-    def write_profile(y):
-        csv.write_text("x [um],y [um]\n" + "".join(f"{1e6 * c:.6f},{1e6 * v:.9f}\n" for c, v in zip(cols, y)))
-
-    write_profile(np.zeros_like(cols))  # placeholder, to load the problem and make the data with it
+    write_profile_csv(csv, cols, np.zeros_like(cols))  # placeholder, to load the problem and make the data with it
     problem = FitProblem.load(spec, tmp_path)
     twin = problem.predictions(problem.space.u(np.array([a_true])))[0][0]
     start = problem.predictions(problem.space.u(np.array([1.3 * a_true])))[0][0]
     print(f"mean profile [um] at A: {np.round(1e6 * twin, 4)}; at 1.3 A, largest change "
           f"{1e6 * np.abs(start - twin).max():.4f} um")
     assert np.abs(start - twin).max() > 5 * 0.01e-6  # the data see A: 30 % moves the mean profile by > 5 sigma
-    write_profile(twin)
+    write_profile_csv(csv, cols, twin)
     problem.set_measured(0, 0, twin)
     res = run_fit(spec, out=tmp_path / "out" / "ensemble", progress=False, problem=problem, base=tmp_path)
     fitted = res["parameters"]["materials.ti6al4v.jc_a"]
