@@ -17,13 +17,13 @@ from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
 
 
-def tiny_toml(precision="float64", t_end=6e-8, layout="random"):
+def tiny_toml(precision="float64", t_end=6e-8, layout="random", numerics="sort_every_chunks = 0"):
     """0.3 mm of TC4 on a clamp under a 170 m/s water jet carrying 2 garnet triangles (h = 30 um) at random."""
     return jet_on_plate_toml(plate=((-1.5e-4, -1.0e-4), (1.5e-4, 0.0)), clamp=((-1.5e-4, -1.2e-4), (1.5e-4, -1.0e-4)),
                              jet=((-6.0e-5, 2.0e-5), (6.0e-5, 1.3e-4)), speed=170.0, plate_name="target",
                              jet_first=False, lower=(-1.5e-4, -1.2e-4), upper=(1.5e-4, 1.4e-4), dx=1.0e-5,
                              name="tiny-random", precision=precision, t_end=t_end, chunk_steps=50, snapshots=3,
-                             numerics="sort_every_chunks = 0", extra=jet_grains(3.0e-5, count=2, layout=layout))
+                             numerics=numerics, extra=jet_grains(3.0e-5, count=2, layout=layout))
 
 
 def tiny(precision="float64", t_end=6e-8, overrides=()):

@@ -30,8 +30,7 @@ from awj_jax.montecarlo import KERF_RULE, METRICS, read_monte_carlo, summarize
 def mc_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("mc")
     scene = d / "tiny.toml"
-    scene.write_text(tiny_toml("float32", 1.2e-7).replace("sort_every_chunks = 0", "sort_every_chunks = 0\n"
-                                                          "capacity_multiplier = 2.0"))
+    scene.write_text(tiny_toml("float32", 1.2e-7, numerics="sort_every_chunks = 0\ncapacity_multiplier = 2.0"))
     out = d / "tiny_mc.h5"
     assert main(["montecarlo", str(scene), "--seeds", "2", "--batch", "2", "--out", str(out), "--quiet"]) == 0
     first = read_monte_carlo(out)
