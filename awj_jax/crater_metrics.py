@@ -8,7 +8,8 @@ axis x = 0 (plane strain or axisymmetric: the surface is given on one side of th
 
 * ``depth_max`` = -min_t z_tip(t): the indenter's deepest penetration below y = 0 (z_tip the height of its
   lowest point);
-* ``depth_final`` = -min y of the final surface (the crater depth after rebound);
+* ``depth_final`` = -min y of the final surface (the crater depth after rebound, at one instant);
+  :func:`rebound_depth` reads it as a mean over a window after the rebound instead;
 * ``diameter`` = 2 x_0, x_0 the first crossing of y = 0 from below by the final surface going outward from
   the axis (linear between the points; NaN if it never comes back to y = 0);
 * ``pile_up`` = max y of the final surface;
@@ -75,6 +76,18 @@ def crater_metrics(surface_x, surface_y, z_tip, v) -> CraterMetrics:
     return CraterMetrics(depth_max=float(-z_tip.min()), depth_final=float(-y.min()),
                          diameter=2.0 * surface_crossing(x, y), pile_up=float(y.max()), v_in=v_in, v_out=v_out,
                          restitution=v_out / v_in if v_in > 0.0 else math.nan)
+
+
+def rebound_depth(t, depth, t_from: float) -> tuple[float, float]:
+    """(mean, spread = max - min) [m] of the crater depth ``depth`` (T,) [m] (the floor's depth below y = 0,
+    > 0 down) over the samples t (T,) [s] with t >= ``t_from``: the crater after rebound, read over a window
+    rather than at one instant, since a clamped block still rings then (its floor moves by a fraction of a
+    micrometre over a period of a few wave transits). NaN, NaN if no sample is in the window."""
+    t = np.asarray(t, dtype=np.float64)
+    d = np.asarray(depth, dtype=np.float64)[t >= t_from]
+    if d.size == 0:
+        return math.nan, math.nan
+    return float(d.mean()), float(d.max() - d.min())
 
 
 def grid_convergence(f_coarse: float, f_medium: float, f_fine: float, ratio: float) -> dict:

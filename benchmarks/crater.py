@@ -1,18 +1,27 @@
-"""The triangle crater converged: ``grain-impact-tc4`` at four resolutions, normal and oblique, with the
-observed order, the Richardson-extrapolated value and the grid convergence index (GCI) of each figure.
+"""SPH craters under refinement: the triangle crater, and the rigid cylinder against the finite elements.
 
-Runs the case's impact (a garnet triangle, tip first at 170 m/s into Ti-6Al-4V;
+``triangle``: ``grain-impact-tc4`` (a garnet triangle, tip first at 170 m/s into Ti-6Al-4V;
 :func:`awj_jax.validation.grain_impact.run_tc4_impact`) at s/dx = 16, 24, 32, 48 (dx = 7.2, 4.8, 3.6, 2.4 um;
-s = 115 um the grain's side) at normal incidence and at 30 deg, each run in its own process and kept in
-``--work`` (a rerun runs only what is missing). For the crater depth (tip at its deepest), the residual
-crater depth, the rebound speed and the spin it reports every resolution's value and, on the three finest
+s = 115 um the grain's side), at normal incidence and at 30 deg. For the crater depth (tip at its deepest),
+the residual crater depth, the rebound speed and the spin: every resolution's value and, on the three finest
 and on the three coarsest (h = 1 / (s/dx)), the observed order, f_ext and GCI_21
 (:func:`awj_jax.convergence.grid_study`); the spin's sign at each resolution says whether it is settled.
 
-Writes the ``triangle`` entry of ``benchmarks/results/crater.json`` (other entries of the file are kept)
-with the machine, precision, particle counts and wall time of each run.
+``cylinder``: ``cylinder-impact-tc4-fem`` (:func:`awj_jax.validation.indenter_impact.run_cylinder`) at
+R/dx = 8, 12, 16 and 150, 400 m/s, and the same block in plane-strain finite elements at R/h = 8, 12, 16
+(:func:`awj_jax.validation.indenter_impact.fem_cylinder`), each figure with its grid study, and the SPH's
+finest run against the finite elements' Richardson value (else their finest) with the verification case's
+tolerances (``comparison``). ``--probe NAME KEY=VALUE ...`` runs the SPH cylinder again with other scene
+settings (e.g. numerics) and writes it, with its own comparison, to ``cylinder.probes.NAME``.
 
-    python benchmarks/crater.py [--side-over-dx 16 24 32 48] [--angles 0 30] [--work runs/crater]
+Each run is its own process, kept in ``--work`` (a rerun runs only what is missing). Writes
+``benchmarks/results/crater.json`` (the entries run now replace theirs, the others are kept) with the
+machine, precision, particle counts and wall time of each run.
+
+    python benchmarks/crater.py [--what triangle cylinder fem] [--side-over-dx 16 24 32 48] [--angles 0 30]
+        [--radius-over-dx 8 12 16] [--cylinder-speeds 150 400] [--fem-radius-over-h 8 12 16] [--work runs/crater]
+    python benchmarks/crater.py --what cylinder --probe taylor 'numerics.av_switch="reconstruction"' \
+        numerics.density_diffusion=0.1
 """
 
 from __future__ import annotations
@@ -22,6 +31,8 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_info  # noqa: E402
@@ -36,10 +47,11 @@ def one_run(dx: float, deg: float, path: Path) -> dict:
     return _cached(path, "from awj_jax.validation.grain_impact import run_tc4_impact as f", f"f({dx!r}, {deg!r})")
 
 
-def cylinder_run(dx: float, speed: float, path: Path) -> dict:
-    """Run one SPH cylinder impact (:func:`awj_jax.validation.indenter_impact.run_cylinder`), cached."""
+def cylinder_run(dx: float, speed: float, path: Path, overrides: tuple = ()) -> dict:
+    """Run one SPH cylinder impact (:func:`awj_jax.validation.indenter_impact.run_cylinder`) with the scene
+    ``overrides`` (``KEY=VALUE`` strings, as ``awj run --set``), cached."""
     return _cached(path, "from awj_jax.validation.indenter_impact import run_cylinder as f",
-                   f"f({dx!r}, {speed!r})")
+                   f"f({dx!r}, {speed!r}, {tuple(overrides)!r})")
 
 
 def fem_block_run(per_radius: float, speed: float, t_end: float, path: Path) -> dict:
@@ -49,28 +61,10 @@ def fem_block_run(per_radius: float, speed: float, t_end: float, path: Path) -> 
 
 
 def fem_block(per_radius: float, speed: float, t_end: float) -> dict:
-    """The rigid cylinder on the block of ``cylinder-impact-tc4-fem`` in plane-strain finite elements: half the
-    block (the axis a symmetry line) on a uniform mesh of h = R / per_radius, bottom and far side fixed as the
-    SPH clamps hold them, Ti-6Al-4V of the library without damage, to the scene's t_end (both read the crater
-    at the same time). Returns the crater metrics, h, elements, steps, the energy error and the wall time."""
-    from awj_jax.config import load_scene
-    from awj_jax.fem.impact import run
-    from awj_jax.fem.target import TargetMesh
-    from awj_jax.materials import resolve
-    from awj_jax.validation.indenter_impact import SCENE, radius
+    """The finite elements on the SPH scene's block (:func:`awj_jax.validation.indenter_impact.fem_cylinder`)."""
+    from awj_jax.validation.indenter_impact import fem_cylinder
 
-    scene, _ = load_scene(SCENE)
-    r = radius(scene)
-    (x0, y0), (x1, y1) = scene.blocks[0].bounds
-    half, depth = 0.5 * (x1 - x0), y1 - y0
-    h = r / per_radius
-    mesh = TargetMesh.of(h, half, depth, half, depth, 1.0)
-    grain = resolve([scene.grains[0].material], scene.materials)[0]
-    res = run(resolve(["ti6al4v"], [])[0], r, speed, mesh, plane_strain=True, density=grain.rho0, settle=1e9,
-              t_max=t_end)
-    return res.metrics.as_dict() | {"radius_over_h": per_radius, "h": h, "elements": res.elements, "steps": res.steps,
-                                    "t_end": res.t_end, "energy_error": res.energy_error, "wall_s": res.wall_s,
-                                    "separated": res.separated}
+    return fem_cylinder(per_radius, speed, t_end)
 
 
 def _cached(path: Path, imports: str, call: str) -> dict:
@@ -123,24 +117,35 @@ def triangle_study(args, work: Path) -> dict:
     return triangle
 
 
-CYLINDER_FIGURES = ("depth_max", "depth_final", "diameter", "pile_up", "restitution")
+CYLINDER_FIGURES = ("depth_max", "depth_final", "depth_rebound_mean", "diameter", "pile_up", "restitution")
+SPH_FIGURES = CYLINDER_FIGURES + ("floor_depth_max", "cushion_at_deepest")
 
 
-def cylinder_study(args, work: Path) -> dict:
-    """The SPH half of the ``cylinder`` entry: cylinder-impact-tc4-fem at each R/dx and speed."""
-    out = {"scene": "cylinder-impact-tc4-fem", "precision": "float32", "speeds": {}}
+def cylinder_study(args, work: Path, overrides: tuple = (), tag: str = "") -> dict:
+    """The SPH half of the ``cylinder`` entry: cylinder-impact-tc4-fem at each R/dx and speed, with the scene
+    ``overrides`` (a numerics probe, cached under its ``tag``)."""
+    out = {"scene": "cylinder-impact-tc4-fem", "precision": "float32", "overrides": list(overrides), "speeds": {}}
     for speed in args.cylinder_speeds:
         runs = []
         for k in sorted(args.radius_over_dx):
             dx = 5.0e-5 / k
-            r = cylinder_run(dx, speed, work / f"cylinder_{speed:g}_rdx{k:g}.json")
-            print(f"cylinder {speed:g} m/s, R/dx {k:g}: depth {r['depth_max'] * 1e6:.3f} um (final "
+            r = cylinder_run(dx, speed, work / f"cylinder{tag and '_' + tag}_{speed:g}_rdx{k:g}.json", overrides)
+            if "depth_rebound_mean" not in r:  # a run kept from before the figure existed: from its floor history
+                from awj_jax.crater_metrics import rebound_depth
+                from awj_jax.validation.indenter_impact import REBOUND_WINDOW
+
+                mean, spread = rebound_depth(r["time"], -np.asarray(r["floor"]), REBOUND_WINDOW * r["time"][-1])
+                r |= {"depth_rebound_mean": mean, "depth_rebound_spread": spread}
+            print(f"cylinder{tag and ' ' + tag} {speed:g} m/s, R/dx {k:g}: crater floor at its deepest "
+                  f"{r['floor_depth_max'] * 1e6:.3f} "
+                  f"um, tip {r['depth_max'] * 1e6:.3f} um (final "
                   f"{r['depth_final'] * 1e6:.3f}), diameter {r['diameter'] * 1e6:.2f} um, pile-up "
                   f"{r['pile_up'] * 1e6:.3f} um, e {r['restitution']:.3f} ({r['particles']} particles, "
                   f"{r['steps']} steps, {r['wall_s']:.0f} s)", flush=True)
-            runs.append({k_: v for k_, v in r.items() if k_ not in ("time", "z_tip", "v", "surface_x", "surface_y")})
+            runs.append({k_: v for k_, v in r.items()
+                         if k_ not in ("time", "z_tip", "v", "floor", "surface_x", "surface_y")})
         runs = runs[::-1]
-        out["speeds"][f"{speed:g}"] = {"runs": runs, "studies": studies(runs, CYLINDER_FIGURES, "radius_over_dx")}
+        out["speeds"][f"{speed:g}"] = {"runs": runs, "studies": studies(runs, SPH_FIGURES, "radius_over_dx")}
     return out
 
 
@@ -166,25 +171,45 @@ def fem_study(args, work: Path) -> dict:
     return out
 
 
-def comparison(sph: dict, fem: dict) -> dict:
+# (the comparison's name, the SPH figure, the finite elements' figure, the issue's tolerance). The crater at its
+# deepest is the target's floor in both: in the finite elements the contact is exact, so the indenter's tip is
+# the floor; in the SPH the contact keeps a cushion of about half a dx between the grain and the floor, so the
+# tip's depth is reported beside it (``indenter_tip``, with no tolerance of its own). The crater after rebound
+# is the floor's mean over the run's second half (the clamped block rings); its value at t_end is reported
+# beside it (``depth_final_instant``).
+COMPARED = (("depth_max", "floor_depth_max", "depth_max", 0.05),
+            ("depth_after_rebound", "depth_rebound_mean", "depth_rebound_mean", 0.05),
+            ("depth_final_instant", "depth_final", "depth_final", None),
+            ("restitution", "restitution", "restitution", 0.05),
+            ("diameter", "diameter", "diameter", 0.10),
+            ("pile_up", "pile_up", "pile_up", 0.10),
+            ("indenter_tip", "depth_max", "depth_max", None))
+
+
+def comparison(sph: dict, fem: dict, block_width: float = 4.0e-4) -> dict:
     """SPH's finest run against the finite elements' finest (or extrapolated, where defined) per metric, with
-    the issue's tolerances (depth and restitution 5 %, diameter and pile-up 10 %)."""
+    the issue's tolerances (depth and restitution 5 %, diameter and pile-up 10 %). A finite-element diameter
+    as wide as the block (the surface stays below y = 0 out to the clamp) is no crater rim, and its pile-up is
+    the clamped corner's 0: neither is compared then."""
     import math
 
-    tol = {"depth_max": 0.05, "depth_final": 0.05, "restitution": 0.05, "diameter": 0.10, "pile_up": 0.10}
     out = {}
     for speed, rec in sph["speeds"].items():
         if speed not in fem["speeds"]:
             continue
         f_rec = fem["speeds"][speed]
         row = {}
-        for key, t in tol.items():
-            ext = f_rec["studies"][key].get("finest_three", {}).get("extrapolated", math.nan)
-            ref = ext if ext is not None and math.isfinite(ext) else f_rec["runs"][0][key]
-            got = rec["runs"][0][key]
-            err = (got - ref) / abs(ref) if ref else math.nan
-            row[key] = {"sph_finest": got, "fem_reference": ref, "rel_error": err, "tolerance": t,
-                        "passed": bool(abs(err) <= t)}
+        for name, s_key, f_key, t in COMPARED:
+            if s_key not in rec["runs"][0]:
+                continue
+            ext = f_rec["studies"][f_key].get("finest_three", {}).get("extrapolated", math.nan)
+            ref = ext if ext is not None and math.isfinite(ext) else f_rec["runs"][0][f_key]
+            if f_key in ("diameter", "pile_up") and f_rec["runs"][0]["diameter"] >= 0.999 * block_width:
+                ref = math.nan  # the surface stays below y = 0 out to the clamp: no rim, no lip
+            got = rec["runs"][0][s_key]
+            err = (got - ref) / abs(ref) if ref and math.isfinite(ref) else math.nan
+            row[name] = {"sph_figure": s_key, "sph_finest": got, "fem_reference": ref, "rel_error": err,
+                         "tolerance": t, "passed": None if t is None or not math.isfinite(err) else bool(abs(err) <= t)}
         out[speed] = row
     return out
 
@@ -198,6 +223,9 @@ def main(argv=None) -> int:
     ap.add_argument("--radius-over-dx", type=float, nargs="+", default=[8, 12, 16], help="cylinder R/dx")
     ap.add_argument("--cylinder-speeds", type=float, nargs="+", default=[150.0, 400.0], help="[m/s]")
     ap.add_argument("--fem-radius-over-h", type=float, nargs="+", default=[8, 12, 16], help="finite-element R/h")
+    ap.add_argument("--probe", nargs="+", metavar="ARG", default=None,
+                    help="NAME KEY=VALUE ...: the cylinder again with these scene settings (the same speeds and "
+                         "R/dx), written to cylinder.probes.NAME with its comparison")
     ap.add_argument("--work", default="runs/crater")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
@@ -212,9 +240,14 @@ def main(argv=None) -> int:
         doc.setdefault("cylinder", {})["sph"] = cylinder_study(args, work)
     if "fem" in args.what:
         doc.setdefault("cylinder", {})["fem_same_block"] = fem_study(args, work)
+    if args.probe:
+        name, overrides = args.probe[0], tuple(args.probe[1:])
+        doc.setdefault("cylinder", {}).setdefault("probes", {})[name] = cylinder_study(args, work, overrides, name)
     cyl = doc.get("cylinder", {})
     if "sph" in cyl and "fem_same_block" in cyl:
         cyl["comparison"] = comparison(cyl["sph"], cyl["fem_same_block"])
+        for probe in cyl.get("probes", {}).values():
+            probe["comparison"] = comparison(probe, cyl["fem_same_block"])
     tmp = out.with_suffix(".json.part")
     tmp.write_text(json.dumps(doc, indent=1) + "\n")
     tmp.replace(out)

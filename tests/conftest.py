@@ -37,6 +37,7 @@ HEAVY = (
     "tests/test_montecarlo_dask.py::test_a_worker_killed_mid_task_costs_its_task_and_the_file_is_bitwise_the_in_process_one",
     "tests/test_montecarlo_dask.py::test_the_client_killed_mid_run_then_resumed_is_bitwise_the_in_process_run",
     "tests/test_notebooks.py",
+    "tests/test_indenter_impact.py::test_the_coarse_sph_crater_is_near_the_finite_elements",
     "tests/test_fitting.py::test_identical_twin_crater_recovers_what_the_data_constrain",
     "tests/test_rigid.py::test_grad_of_grain_position_matches_finite_differences",
     "tests/test_rigid.py::test_grain_in_water_conserves_momentum_and_energy",

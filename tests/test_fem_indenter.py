@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from awj_jax.crater_metrics import crater_metrics, grid_convergence, surface_crossing
+from awj_jax.crater_metrics import crater_metrics, grid_convergence, rebound_depth, surface_crossing
 from awj_jax.fem import contact, element, impact, indenter
 from awj_jax.fem.target import TargetMesh, around_indenter, graded
 from awj_jax.materials import COPPER_OFHC, TI6AL4V
@@ -198,8 +198,23 @@ def test_bad_input_names_the_field():
         indenter.build(TI6AL4V, 0.0, 100.0, mesh, plane_strain=True)
     with pytest.raises(ConfigError, match="Johnson-Cook"):
         indenter.build(dataclasses.replace(COPPER_OFHC, strength="elastic"), R, 100.0, mesh, plane_strain=True)
-    assert indenter.indenter_mass(7850.0, R, True) == pytest.approx(7850.0 * math.pi * R**2)
-    assert indenter.indenter_mass(7850.0, R, False) == pytest.approx(7850.0 * 2.0 / 3.0 * R**3)
+
+
+@pytest.mark.parametrize("plane_strain", [True, False])
+def test_half_model_has_the_full_problems_mass_ratio(plane_strain):
+    """The mesh is the half x >= 0 of a problem symmetric about the axis, so the indenter's mass against the
+    target's must be that of the whole problem: a cylinder rho_i pi R^2 on a block 2 W x H (plane strain, per
+    unit depth), or a sphere rho_i 4/3 pi R^3 on a disc pi W^2 H (axisymmetric). Both sides are computed
+    here from the full geometry, not from the half model's formulas."""
+    mesh = _mesh()
+    model, _ = indenter.build(TI6AL4V, R, 150.0, mesh, plane_strain=plane_strain)
+    W, H = mesh.width, mesh.depth
+    if plane_strain:
+        full = 7850.0 * math.pi * R**2 / (TI6AL4V.rho0 * 2.0 * W * H)
+    else:
+        full = 7850.0 * 4.0 / 3.0 * math.pi * R**3 / (TI6AL4V.rho0 * math.pi * W**2 * H)
+    half = model.indenter_mass / float(jnp.sum(model.nodal_mass))
+    assert half == pytest.approx(full, rel=1e-12)
 
 
 # ---------------------------------------------------------------- metrics
@@ -224,6 +239,19 @@ def test_crater_metrics_on_a_synthetic_surface():
     assert (m.v_in, m.v_out) == (150.0, 45.0) and m.restitution == pytest.approx(0.3)
     assert math.isnan(surface_crossing(xs, -1.0 - ys))  # never back to y = 0
     assert set(m.as_dict()) == {"depth_max", "depth_final", "diameter", "pile_up", "v_in", "v_out", "restitution"}
+
+
+def test_rebound_depth_averages_a_ringing_floor_over_its_window():
+    """A floor that rings about D with amplitude a after t0: the window's mean is D (whole periods), its
+    spread 2 a; the samples before the window (the deepest point, 2 D) do not enter; an empty window is NaN."""
+    D, a, t0 = 4.0e-6, 0.6e-6, 0.3e-6
+    t = np.linspace(0.0, 0.6e-6, 601)
+    period = 0.1e-6
+    depth = np.where(t < t0, 2.0 * D, D + a * np.sin(2.0 * np.pi * (t - t0) / period))
+    mean, spread = rebound_depth(t[:-1], depth[:-1], t0)  # t0 to t0 + 3 periods, end point left out
+    assert mean == pytest.approx(D, rel=1e-9)
+    assert spread == pytest.approx(2.0 * a, rel=1e-3)
+    assert all(map(math.isnan, rebound_depth(t, depth, 1.0)))
 
 
 def test_grid_convergence_recovers_a_known_order():

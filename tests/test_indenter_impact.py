@@ -1,5 +1,6 @@
-"""The SPH cylinder impact (awj_jax/validation/indenter_impact.py): the scene at any dx and speed, and the
-folded surface its crater is measured on (the SPH run itself is in benchmarks/crater.py)."""
+"""The SPH cylinder impact (awj_jax/validation/indenter_impact.py): the scene at any dx and speed, the
+folded surface its crater is measured on, and (heavy) the coarsest run against the finite elements (the
+resolution study itself is in benchmarks/crater.py)."""
 
 import numpy as np
 import pytest
@@ -37,3 +38,24 @@ def test_the_folded_surface_averages_both_sides_of_the_axis():
     np.testing.assert_allclose(height, 0.5 * (left + right), atol=1e-15)
     assert height[0] == pytest.approx(-0.5 * (4 + 2) * dx, abs=1.01 * dx)  # the dent's mean depth at the axis
     assert height[-1] == pytest.approx(0.0, abs=1e-15)  # intact far away
+
+
+def test_the_coarse_sph_crater_is_near_the_finite_elements():
+    """Code to code at the coarsest resolution of the study (R/dx = R/h = 8, 150 m/s, the scene's numerics):
+    the crater floor at its deepest within 10 % of the finite elements' depth (measured -7.6 %; the finest
+    runs are compared in benchmarks/crater.py, docs/validation.md), and the restitution within 15 %
+    (measured +12.7 %). The finite elements see the same block, material, cylinder and time, and their
+    kinetic energy is the cylinder's own (half of it on the half model): with the whole cylinder's mass on
+    the half model their crater was 64 % deeper."""
+    from awj_jax.validation.indenter_impact import fem_cylinder, run_cylinder
+
+    sph = run_cylinder(6.25e-6, 150.0)
+    fem = fem_cylinder(8, 150.0)
+    err = sph["floor_depth_max"] / fem["depth_max"] - 1.0
+    e_err = sph["restitution"] / fem["restitution"] - 1.0
+    print(f"floor {sph['floor_depth_max'] * 1e6:.3f} um against {fem['depth_max'] * 1e6:.3f} um ({err:+.1%}); "
+          f"e {sph['restitution']:.3f} against {fem['restitution']:.3f} ({e_err:+.1%})")
+    assert abs(err) < 0.10
+    assert abs(e_err) < 0.15
+    assert sph["cushion_at_deepest"] > 0.0  # the tip stays above the floor it presses (the contact's reach)
+    assert sph["energy_drift"] < 0.01

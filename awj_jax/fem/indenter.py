@@ -1,8 +1,10 @@
 """A rigid circular indenter at normal incidence on a half-space target: fixed data (:class:`IndenterModel`),
 state (:class:`IndenterState`), :func:`build`, energies and momentum.
 
-Geometry (``plane_strain``, static): plane strain, a cylinder of radius R per unit depth, mass
-M = rho_i pi R^2 [kg/m]; or axisymmetric, a sphere per radian, M = rho_i (4/3) pi R^3 / (2 pi) [kg/rad]. The
+Geometry (``plane_strain``, static): the target is the half x >= 0 of a problem symmetric about the axis
+x = 0. Plane strain: a cylinder of radius R, of which the half on the target's side, M = rho_i pi R^2 / 2
+[kg/m] per unit depth, moves with the half target; or axisymmetric, a sphere per radian, M = rho_i (4/3)
+pi R^3 / (2 pi) [kg/rad]. The
 indenter's centre is on the axis at height c, its one degree of freedom; it starts just touching the
 surface, c = R (tip at the origin), moving down at u = -V. The target (:class:`~awj_jax.fem.target.TargetMesh`)
 starts unstressed, at rest, at room temperature; lumped nodal masses M_a = sum_e sum_g rho0 w_g0 N_a,
@@ -85,9 +87,15 @@ class IndenterModel:
 
 
 def indenter_mass(density: float, radius: float, plane_strain: bool) -> float:
-    """M [kg/m] = rho pi R^2 (cylinder per unit depth) or [kg/rad] = rho (4/3) pi R^3 / (2 pi) (sphere per
-    radian)."""
-    return density * np.pi * radius**2 if plane_strain else density * (4.0 / 3.0) * np.pi * radius**3 / (2.0 * np.pi)
+    """The indenter's share of the modelled half, per unit of the target's measure.
+
+    The target is the half x >= 0 of a problem symmetric about the axis. Plane strain: the half of the
+    cylinder on that side, M = rho pi R^2 / 2 [kg/m] per unit depth, against the half target's masses per
+    unit depth. Axisymmetric: the sphere per radian, M = rho (4/3) pi R^3 / (2 pi) [kg/rad], against the
+    target's masses per radian."""
+    if plane_strain:
+        return density * np.pi * radius**2 / 2.0
+    return density * (4.0 / 3.0) * np.pi * radius**3 / (2.0 * np.pi)
 
 
 PLASTIC_ROWS_FRACTIONS = (16, 4)  # the compacted return's buffers: a sixteenth and a quarter of the Gauss points

@@ -8,6 +8,11 @@ and speed and measures, with :func:`awj_jax.crater_metrics.crater_metrics` (the 
 
 * the indenter's lowest point z_tip(t) = Y(t) - R - y_0 (Y its centre, y_0 the initial surface: the top
   target row's centre + dx/2) and its vertical velocity, sampled ``samples`` times over the run;
+* the crater floor on the axis f(t): the highest intact target particle within dx of x = 0, + dx/2,
+  above y_0, sampled with z_tip; its lowest value is ``floor_depth_max`` and z_tip - f at the deepest tip is
+  the contact's cushion (the gap the contact keeps between the grain and the target); its mean and spread
+  over the run's second half (t >= REBOUND_WINDOW t_end, after the rebound) are ``depth_rebound_mean`` and
+  ``depth_rebound_spread`` (:func:`awj_jax.crater_metrics.rebound_depth`);
 * the final surface: the highest intact target particle of each column dx wide (+ dx/2,
   :func:`awj_jax.profile.surface_profile`), folded about the axis x = 0 (the mean of the two sides), as
   height above y_0 against |x|.
@@ -21,13 +26,14 @@ from __future__ import annotations
 import numpy as np
 
 from awj_jax.config import load_scene
-from awj_jax.crater_metrics import crater_metrics
+from awj_jax.crater_metrics import crater_metrics, rebound_depth
 from awj_jax.profile import surface_profile
 from awj_jax.simulate import prepare
 from awj_jax.validation import joined_diagnostics, run_in_pieces
 
 SCENE = "cylinder-impact-tc4-fem"
 SAMPLES = 120
+REBOUND_WINDOW = 0.5  # the crater after rebound: the floor's mean over t >= REBOUND_WINDOW t_end
 
 
 def radius(scene) -> float:
@@ -76,7 +82,13 @@ def run_cylinder(dx: float, speed: float, overrides=(), samples: int = SAMPLES) 
         Y = float(np.asarray(st.bodies.X, np.float64)[0, 1]) + built.origin[1]
         return Y - r - surface0, float(np.asarray(st.bodies.V, np.float64)[0, 1])
 
-    z, v = [tip_and_v(start)[0]], [tip_and_v(start)[1]]
+    def floor(st):
+        q = st.particles
+        x_ = np.asarray(q.x, np.float64) + np.asarray(built.origin)
+        axis = solid & np.asarray(q.active) & (np.abs(x_[:, 0]) < dx)
+        return float(x_[axis, 1].max()) + 0.5 * dx - surface0
+
+    z, v, f = [tip_and_v(start)[0]], [tip_and_v(start)[1]], [floor(start)]
     pieces = []
     state = start
     for state, res in run_in_pieces(prep, start, nbrs, scene.time.t_end, samples):
@@ -84,6 +96,7 @@ def run_cylinder(dx: float, speed: float, overrides=(), samples: int = SAMPLES) 
         zt, vt = tip_and_v(state)
         z.append(zt)
         v.append(vt)
+        f.append(floor(state))
     d = joined_diagnostics(pieces)
     p = state.particles
     use = solid & np.asarray(p.active)
@@ -92,11 +105,42 @@ def run_cylinder(dx: float, speed: float, overrides=(), samples: int = SAMPLES) 
     xs, ys = folded_surface(x, use, half, dx, surface0)
     m = crater_metrics(xs, ys, np.asarray(z), np.asarray(v))
     energy = d["kinetic"] + d["internal"] + d["contact"]
+    deepest = int(np.argmin(z))
+    times = [scene.time.t_end * k / samples for k in range(samples + 1)]
+    rebound_mean, rebound_spread = rebound_depth(times, -np.asarray(f), REBOUND_WINDOW * scene.time.t_end)
     return m.as_dict() | {
-        "dx": dx, "radius_over_dx": r / dx, "speed": float(speed), "time": [scene.time.t_end * k / samples
-                                                                            for k in range(samples + 1)],
-        "z_tip": z, "v": v, "surface_x": xs.tolist(), "surface_y": ys.tolist(),
+        "depth_rebound_mean": rebound_mean, "depth_rebound_spread": rebound_spread,
+        "floor_depth_max": float(-min(f)), "cushion_at_deepest": float(z[deepest] - f[deepest]),
+        "dx": dx, "radius_over_dx": r / dx, "speed": float(speed), "time": times,
+        "z_tip": z, "v": v, "floor": f, "surface_x": xs.tolist(), "surface_y": ys.tolist(),
         "energy_drift": float(np.max(np.abs(energy - energy[0])) / energy[0]),
         "separated": bool(float(d["contact"][-1]) == 0.0),
         "particles": int(p.n), "steps": int(sum(r_.steps for r_ in pieces)),
         "wall_s": float(sum(r_.wall_s for r_ in pieces))}
+
+
+def fem_cylinder(per_radius: float, speed: float, t_end: float | None = None) -> dict:
+    """The same impact in plane-strain finite elements (:mod:`awj_jax.fem.impact`, float64): half the scene's
+    target block (the axis a symmetry line) on a uniform mesh of h = R / ``per_radius``, its bottom and far
+    side fixed as the SPH clamps hold them, the scene's target material, to ``t_end`` [s] (default the
+    scene's, so that both read the crater at the same time). Returns the crater metrics, the crater after
+    rebound over the same window as :func:`run_cylinder` (the deepest surface point's mean and spread over
+    t >= REBOUND_WINDOW t_end), h, elements, steps, the energy error and the wall time [s]."""
+    from awj_jax.fem.impact import run
+    from awj_jax.fem.target import TargetMesh
+    from awj_jax.materials import resolve
+
+    scene, _ = load_scene(SCENE)
+    t_end = scene.time.t_end if t_end is None else t_end
+    r = radius(scene)
+    (x0, y0), (x1, y1) = scene.blocks[0].bounds
+    half, depth = 0.5 * (x1 - x0), y1 - y0
+    h = r / per_radius
+    mesh = TargetMesh.of(h, half, depth, half, depth, 1.0)
+    target, grain = resolve([scene.blocks[0].material, scene.grains[0].material], scene.materials)
+    res = run(target, r, speed, mesh, plane_strain=True, density=grain.rho0, settle=1e9, t_max=t_end)
+    mean, spread = rebound_depth(res.history["t"], res.history["depth"], REBOUND_WINDOW * t_end)
+    return res.metrics.as_dict() | {"depth_rebound_mean": mean, "depth_rebound_spread": spread,
+                                    "radius_over_h": per_radius, "h": h, "elements": res.elements, "steps": res.steps,
+                                    "t_end": res.t_end, "energy_error": res.energy_error, "wall_s": res.wall_s,
+                                    "separated": res.separated}
