@@ -1,13 +1,16 @@
 """Ghost images across the symmetry planes (physics/mirrors.py): the mirrored pair geometry, the image of a
-particle on a plane, and the mirrored pass of a row sum, on a copper block in the corner of x = 0 and y = 0."""
+particle on a plane, the mirrored pass of a row sum and the pass over all rows (pair_pass), on a copper block
+in the corner of x = 0 and y = 0."""
+
+import dataclasses
 
 import jax.numpy as jnp
 import numpy as np
 from scenes import one_block_toml
 
 from awj_jax.config import parse_scene
-from awj_jax.physics.mirrors import mirror, with_mirrors
-from awj_jax.physics.pairs import build_pairs
+from awj_jax.physics.mirrors import mirror, pair_pass, with_mirrors
+from awj_jax.physics.pairs import build_pairs, map_rows
 from awj_jax.scene import build
 
 DX = 1.0e-3
@@ -103,3 +106,21 @@ def test_a_block_far_from_the_planes_skips_the_mirrored_pass(x64):
     real = np.asarray(count(pairs_of(idx[near], near), (1, 1)))
     # each reflection adds the row's real pairs again (mirrored) and its own image
     np.testing.assert_array_equal(out, real * (1 + len(model.reflections)) + len(model.reflections))
+
+
+def test_the_pair_pass_is_the_mirrored_sum_of_each_block_of_rows(x64):
+    """pair_pass over blocks of rows gives, row by row, with_mirrors of all rows at once (the real pairs and the
+    three images), and its second function sees the real pairs of the same rows only."""
+    model, p, idx = _corner()
+    pairs_of = lambda ib, r: build_pairs(model, p.x, p.active, ib, r)  # noqa: E731
+    # the pairs within the support: an image beyond it counts nothing, so skipping a far block changes nothing
+    count = lambda pr, refl: jnp.sum(pr.mask & (pr.r2 < model.cutoff**2), axis=1).astype(pr.r2.dtype)  # noqa: E731
+    rows = jnp.arange(p.n)
+    want = np.asarray(with_mirrors(model, p.x, pairs_of(idx, rows), rows, pairs_of, count))
+    blocked = dataclasses.replace(model, row_block=17)
+    got, real = pair_pass(blocked, p.x, idx, pairs_of, count, real=lambda pr: count(pr, (1, 1)))
+    np.testing.assert_array_equal(np.asarray(got), want)
+    np.testing.assert_array_equal(np.asarray(real), np.asarray(map_rows(0, lambda ib, r: count(pairs_of(ib, r), 0),
+                                                                        idx)))
+    assert np.all(np.asarray(got) >= np.asarray(real)) and np.any(np.asarray(got) > np.asarray(real))  # images
+    np.testing.assert_array_equal(np.asarray(pair_pass(model, p.x, idx, pairs_of, count)), want)

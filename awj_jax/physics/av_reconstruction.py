@@ -51,9 +51,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics import gradients
-from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_terms import velocity_gradient_sums
-from awj_jax.physics.pairs import map_rows
 
 
 def velocity_gradient(model, inp, parts, idx, pairs_of):
@@ -62,12 +61,8 @@ def velocity_gradient(model, inp, parts, idx, pairs_of):
     inp: the step's :class:`~awj_jax.physics.pair_inputs.PairInputs`; parts: Particles; idx (N, K) Dense
     neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of rows. Zero on non-moving rows.
     """
-    def block(idx_b, rows):
-        pairs = pairs_of(idx_b, rows)
-        return with_mirrors(model, parts.x, pairs, rows, pairs_of,
-                            lambda pr, refl: gradient_terms(model, inp, pr, refl))
-
-    lxx, lxy, lyx, lyy, mxx, mxy, myx, myy = map_rows(model.row_block, block, idx)
+    lxx, lxy, lyx, lyy, mxx, mxy, myx, myy = pair_pass(model, parts.x, idx, pairs_of,
+                                                        lambda pr, refl: gradient_terms(model, inp, pr, refl))
     grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
     G = gradients.apply_correction(grad, mxx, mxy, myx, myy).reshape(-1, 4)
     return jnp.where(parts.moving[:, None], G, 0.0)

@@ -20,9 +20,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_terms import velocity_gradient_sums
-from awj_jax.physics.pairs import map_rows
 
 
 def factor(model, inp, parts, idx, pairs_of):
@@ -32,12 +31,8 @@ def factor(model, inp, parts, idx, pairs_of):
     neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of rows. A boundary particle (wall,
     rigid node) takes its partner's factor in the pair terms, so its own value is never read there.
     """
-    def block(idx_b, rows):
-        pairs = pairs_of(idx_b, rows)
-        return with_mirrors(model, parts.x, pairs, rows, pairs_of,
-                            lambda pr, refl: velocity_derivative_terms(model, inp, pr, refl))
-
-    div, curl = map_rows(model.row_block, block, idx)
+    div, curl = pair_pass(model, parts.x, idx, pairs_of,
+                          lambda pr, refl: velocity_derivative_terms(model, inp, pr, refl))
     if model.axisymmetric:
         div = div + inp.inv_r * parts.v[:, 0]  # the hoop direction adds no vorticity
     a, b = jnp.abs(div), jnp.abs(curl)

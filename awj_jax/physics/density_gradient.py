@@ -28,9 +28,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics import gradients
-from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_terms import own_material_areas
-from awj_jax.physics.pairs import map_rows
 
 
 def density_gradient(model, inp, parts, idx, pairs_of):
@@ -39,11 +38,8 @@ def density_gradient(model, inp, parts, idx, pairs_of):
     inp: the step's :class:`~awj_jax.physics.pair_inputs.PairInputs`; parts: Particles; idx (N, K) Dense
     neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of rows.
     """
-    def block(idx_b, rows):
-        pairs = pairs_of(idx_b, rows)
-        return with_mirrors(model, parts.x, pairs, rows, pairs_of, lambda pr, refl: gradient_terms(model, inp, pr))
-
-    gx, gy, mxx, mxy, myx, myy = map_rows(model.row_block, block, idx)
+    gx, gy, mxx, mxy, myx, myy = pair_pass(model, parts.x, idx, pairs_of,
+                                           lambda pr, refl: gradient_terms(model, inp, pr))
     minv = gradients.inverse_moment(mxx, mxy, myx, myy, gx.dtype)  # (N, 2, 2)
     g = jnp.einsum("nb,nba->na", jnp.stack([gx, gy], -1), minv)  # the row vector g M^-1
     return jnp.where(parts.moving[:, None], g, 0.0)

@@ -46,7 +46,7 @@ from awj_jax.physics import damage as damage_lib
 from awj_jax.physics import shifting as shifting_lib
 from awj_jax.physics import solid as solid_lib
 from awj_jax.physics import walls as walls_lib
-from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_inputs import PairInputs, PairSums
 from awj_jax.physics.pair_terms import pair_terms, row_mask
 from awj_jax.physics.pairs import build_pairs, map_rows
@@ -111,15 +111,15 @@ def rates(model, params, parts, idx, accel=None):
         minv = force_correction.inverse_moments(model, inp, parts, idx, pairs_of)
         inp = replace(inp, Bc=jnp.swapaxes(minv, 1, 2).reshape(-1, 4))
 
-    def block(idx_b, rows):
-        pairs = pairs_of(idx_b, rows)
-        out = with_mirrors(model, parts.x, pairs, rows, pairs_of, lambda pr, refl: pair_terms(model, inp, pr, refl))
-        shift = None
-        if model.shifting:
-            shift = shifting_lib.shift(model, num.shifting, parts, pairs, row_mask(parts.moving, pairs))
-        return out, shift
+    def terms(pairs, refl):
+        return pair_terms(model, inp, pairs, refl)
 
-    sums, shift = map_rows(model.row_block, block, idx)
+    shift = None
+    if model.shifting:  # over the real pairs, in the same blocks
+        sums, shift = pair_pass(model, parts.x, idx, pairs_of, terms, real=lambda pairs: shifting_lib.shift(
+            model, num.shifting, parts, pairs, row_mask(parts.moving, pairs)))
+    else:
+        sums = pair_pass(model, parts.x, idx, pairs_of, terms)
     if model.contact:
         cf, cu = contact_lib.forces(model, contact_lib.inputs(model, params, parts), parts, idx, nodes, pairs_of)
     dvx, dvy, drho, de = sums.dvx, sums.dvy, sums.drho, sums.de

@@ -17,19 +17,15 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics import gradients
-from awj_jax.physics.mirrors import with_mirrors
+from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_terms import pair_mask
-from awj_jax.physics.pairs import map_rows
 
 
 def inverse_moments(model, inp, parts, idx, pairs_of):
     """M_i^-1 (N, 2, 2) (module docstring); the identity on rows with a degenerate M
     (:func:`~awj_jax.physics.gradients.inverse_moment`) and on non-solid rows."""
-    def block(idx_b, rows):
-        return with_mirrors(model, parts.x, pairs_of(idx_b, rows), rows, pairs_of,
-                            lambda pr, refl: moment_terms(model, inp, pr))
-
-    minv = gradients.inverse_moment(*map_rows(model.row_block, block, idx), parts.rho.dtype)
+    sums = pair_pass(model, parts.x, idx, pairs_of, lambda pr, refl: moment_terms(model, inp, pr))
+    minv = gradients.inverse_moment(*sums, parts.rho.dtype)
     solid = model.kinds.is_solid(parts.mat) & parts.moving
     return jnp.where(solid[:, None, None], minv, jnp.eye(2, dtype=minv.dtype))
 

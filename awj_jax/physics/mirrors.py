@@ -14,6 +14,10 @@ product sx sy (density, energy and the other stress components are even). With b
 the doubly mirrored image.
 
 The axis ghosts of r-z enter with positive mass; physics/fluid.py documents what that does near the axis.
+
+:func:`pair_pass` is the pass over all rows that the pair pass of physics/fluid.py and its pre-passes
+(physics/balsara.py, av_reconstruction.py, density_gradient.py, force_correction.py) share: the row sums of
+a term over the real pairs and the mirror images, block by block.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import jax.numpy as jnp
 
 from awj_jax.neighbors import minimum_image
 from awj_jax.physics import pair_inputs
-from awj_jax.physics.pairs import Pairs
+from awj_jax.physics.pairs import Pairs, map_rows
 
 
 def mirror(model, x, pairs: Pairs, refl) -> Pairs:
@@ -69,3 +73,20 @@ def with_mirrors(model, x, pairs, rows, pairs_of, terms):
                 near = near & jnp.any(xr[:, axis] < model.cutoff)
         out = pair_inputs.add(out, jax.lax.cond(near, mirrored, lambda _: zeros, None))
     return out
+
+
+def pair_pass(model, x, idx, pairs_of, terms, real=None):
+    """Row sums of ``terms`` over every row, mirror images included: a pytree of (N,) (or (N, ...)) arrays.
+
+    x (N, 2) positions; idx (N, K) Dense neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of
+    rows; terms(pairs, refl) -> pytree of (B,) row sums of one block (:func:`with_mirrors`). The rows run in
+    blocks of ``model.row_block`` (:func:`~awj_jax.physics.pairs.map_rows`). ``real(pairs)``, if given, is
+    a second row-local function of the real pairs only (no mirror images; the shifting), evaluated in the
+    same blocks: the pass then returns (sums of terms, sums of real).
+    """
+    def block(idx_b, rows):
+        pairs = pairs_of(idx_b, rows)
+        out = with_mirrors(model, x, pairs, rows, pairs_of, terms)
+        return out if real is None else (out, real(pairs))
+
+    return map_rows(model.row_block, block, idx)
