@@ -154,7 +154,7 @@ class Model:
     axisymmetric   r-z geometry (x = r, y = z; axis at x = 0)
     mirror_x, mirror_y  symmetry (mirror) planes at x = 0 / y = 0 of the state coordinates
     tension_free_mirror_y  the y = 0 plane is a one-sided anvil: the solid stress across it is tension-free
-                   (physics/pair_terms.py; scene key domain.anvil_y)
+                   (physics/stress_force.py; scene key domain.anvil_y)
     clamps         the scene has clamped particles
     rigid          the scene has rigid bodies (abrasive grains): compiles the body dynamics and the
                    node-fluid coupling

@@ -39,7 +39,7 @@ PNG of the end state coloured by speed with the v_cm histories (``--plot``).
     python benchmarks/taylor_rest.py --variants default anvil   # the one-sided anvil (domain.anvil_y)
 
 Variants: ``default``; ``diffusion`` (density diffusion 0.1); ``anvil``: the anvil plane carries no
-tension (``domain.anvil_y = true``, physics/pair_terms.py), so the bar may leave it like the FEM bar.
+tension (``domain.anvil_y = true``, physics/stress_force.py), so the bar may leave it like the FEM bar.
 """
 
 from __future__ import annotations

@@ -73,3 +73,31 @@ class NoEnsemble:
 
     def set_scatter(self, scatter):
         assert scatter is None
+
+
+def pair_block(prep, particles, refl=(1, 1), model=None, **fields):
+    """(model, inp, pairs, st) of every row of ``particles`` for a pair term of physics/ on its own: plane-strain
+    pair inputs (eta = rho, Ap = p / rho^2, ``fields`` added to the PairInputs), the Pairs of all rows (a fresh
+    neighbour list of ``prep``'s model) and their PairState (physics/pair_state.py) under ``model`` (default:
+    ``prep``'s)."""
+    from awj_jax.physics.pair_inputs import PairInputs
+    from awj_jax.physics.pair_state import pair_state
+    from awj_jax.physics.pairs import build_pairs
+
+    model, p = model or prep.built.model, particles
+    base = dict(mass=p.mass, rho=p.rho, c=p.c, vx=p.v[:, 0], vy=p.v[:, 1], ux=p.v[:, 0], uy=p.v[:, 1], mat=p.mat,
+                moving=p.moving, eta=p.rho, Ap=p.p / p.rho**2)
+    inp = PairInputs(**(base | fields))
+    idx = model.search.allocate(p.x).idx
+    pairs = build_pairs(model, p.x, p.active, idx, jnp.arange(p.n))
+    return model, inp, pairs, pair_state(model, inp, pairs, refl)
+
+
+def pair_matrix(pairs, a):
+    """The (N, N) numpy matrix of a pair quantity ``a`` (B, K) of all N rows: entry [i, j] holds a of the pair
+    (i, j) where it enters (``pairs.mask``), 0 elsewhere; for checking a term's (anti)symmetry pair by pair."""
+    i = np.broadcast_to(np.asarray(pairs.i)[:, None], pairs.j.shape)
+    out = np.zeros((pairs.i.shape[0],) * 2)
+    m = np.asarray(pairs.mask)
+    np.add.at(out, (i[m], np.asarray(pairs.j)[m]), np.broadcast_to(np.asarray(a), m.shape)[m])
+    return out

@@ -1,4 +1,4 @@
-"""The one-sided anvil (domain.anvil_y, physics/pair_terms.py): across the y = 0 plane a solid carries its stress
+"""The one-sided anvil (domain.anvil_y, physics/stress_force.py): across the y = 0 plane a solid carries its stress
 less the tensile principal part, so the plane pushes a block in compression exactly as the symmetry plane does and
 does not pull a block in tension, on a copper block resting on the plane in uniaxial stress (p = 0 at rho0,
 S = (0, s, 0, -s): sigma_yy = s, sigma_xx = 0) with Monaghan's artificial stress on."""

@@ -11,7 +11,7 @@ from scenes import one_block_toml
 from awj_jax.config import parse_scene
 from awj_jax.integrate import compute_rates
 from awj_jax.physics import av_reconstruction
-from awj_jax.physics.pair_terms import RECONSTRUCTION_CAP
+from awj_jax.physics.artificial_viscosity import RECONSTRUCTION_CAP
 from awj_jax.pytree import replace
 from awj_jax.simulate import prepare
 

@@ -1,14 +1,15 @@
 """Gradient correction (physics/gradients.py): the moment sums M, their inverse and the corrected gradient L M^-1.
 
 The project's velocity gradient (physics/av_reconstruction.velocity_gradient, exact for a linear field on
-regular and disordered particles) is tested in tests/test_av_reconstruction.py; here the three functions
-that it, the solid's pair pass and the corrected stress force share."""
+regular and disordered particles) is tested in tests/test_av_reconstruction.py, the pair pass's in
+tests/test_pair_terms.py; here the four functions that they and the corrected stress force share: the plain
+sums L (gradient_sums) and M, M^-1 and L M^-1."""
 
 import jax.numpy as jnp
 import numpy as np
 from helpers import box
 
-from awj_jax.physics.gradients import apply_correction, inverse_moment, moment_sums
+from awj_jax.physics.gradients import apply_correction, gradient_sums, inverse_moment, moment_sums
 from awj_jax.physics.pairs import build_pairs
 
 GRAD = np.array([[3.0, -1.5], [0.7, 2.0]])
@@ -24,10 +25,9 @@ def _plain_gradient_and_moments(prep, jitter, seed=0):
     x = jnp.asarray(x)
     pairs = build_pairs(prep.built.model, x, p.interacting, prep.runner.search.allocate(x).idx, jnp.arange(p.n))
     vol = jnp.where(pairs.mask, pairs.gather(p.mass / p.rho), 0.0)
-    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
-    du, dw = -pairs.diff(v[:, 0]), -pairs.diff(v[:, 1])
-    rows = [jnp.stack([jnp.sum(vol * d * gx, axis=1), jnp.sum(vol * d * gy, axis=1)], -1) for d in (du, dw)]
-    return np.asarray(x), jnp.stack(rows, -2), moment_sums(vol, pairs)
+    lxx, lxy, lyx, lyy = gradient_sums(vol, pairs.diff(v[:, 0]), pairs.diff(v[:, 1]), pairs)
+    grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
+    return np.asarray(x), grad, moment_sums(vol, pairs)
 
 
 def test_the_corrected_gradient_is_exact_for_a_linear_field_on_disordered_particles(x64):

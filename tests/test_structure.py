@@ -58,7 +58,6 @@ TEST_FILE_OF = {
     "awj_jax.observables": "test_differentiable.py",
     "awj_jax.physics.solid": "test_solid_step.py",
     "awj_jax.physics.pair_inputs": "test_fluid.py",
-    "awj_jax.physics.pair_terms": "test_fluid.py",
     "awj_jax.physics.force_correction": "test_solid_force_correction.py",
     "awj_jax.material_record": "test_kerf_history.py",
     "awj_jax.snapshot": "test_rollout.py",
@@ -91,7 +90,6 @@ DRIVEN_THROUGH = {
     "awj_jax.fitting.uncertainty": "awj_jax.fitting.run",
     "awj_jax.physics.walls": "awj_jax.simulate",
     "awj_jax.physics.pair_inputs": "awj_jax.physics.fluid",
-    "awj_jax.physics.pair_terms": "awj_jax.physics.fluid",  # its sums' antisymmetry, through fluid.rates
     "awj_jax.physics.force_correction": "awj_jax.integrate",  # the corrected force, through compute_rates
     "awj_jax.snapshot": "awj_jax.rollout",
     "awj_jax.nonfinite": "awj_jax.rollout",

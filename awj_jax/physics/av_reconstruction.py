@@ -1,6 +1,6 @@
 """Reconstructed artificial viscosity: Monaghan's term on velocities extrapolated to the pair midpoint.
 
-Monaghan's viscosity (physics/pair_terms.py) acts on the pair's velocity difference v_ij . x_ij, which in a
+Monaghan's viscosity (physics/artificial_viscosity.py) acts on the pair's velocity difference v_ij . x_ij, which in a
 smooth flow is O(h |grad v|): in the plastic flow of a Taylor bar's mushroom it adds a viscous stress
 ~ alpha rho c h |grad v| / 8 to the material's strength on every compressing pair, an O(h) bias. As in
 Christensen (1990) for finite elements and Frontiere, Raskin & Owen (2017) and Rosswog (2020, MAGMA2) for SPH,
@@ -19,7 +19,7 @@ so that in a linear field (s_i = s_j = v_ij . x_ij) the difference vanishes, v^_
 viscosity is off; where the two slopes disagree (a shock, particle-scale noise: slopes of opposite sign)
 Phi -> 0 and the viscosity is Monaghan's. Monaghan's phi_ij is evaluated with
 
-    a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),    k = RECONSTRUCTION_CAP = 8 (physics/pair_terms.py),
+    a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),    k = RECONSTRUCTION_CAP = 8 (physics/artificial_viscosity.py),
 
 in place of v_ij . x_ij. It is nonzero only where the pair approaches (v_ij . x_ij < 0), so the term always
 dissipates (its work is that of the pair force on the real velocities). It may exceed Monaghan's: where a
@@ -52,7 +52,7 @@ import jax.numpy as jnp
 
 from awj_jax.physics import gradients
 from awj_jax.physics.mirrors import pair_pass
-from awj_jax.physics.pair_terms import velocity_gradient_sums
+from awj_jax.physics.pair_state import velocity_gradient_sums
 
 
 def velocity_gradient(model, inp, parts, idx, pairs_of):

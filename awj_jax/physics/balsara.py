@@ -11,7 +11,7 @@ included), with the areas V_j = m_j / eta_j and the material rule of the solid's
 with (u_ij, w_ij) = v_i - v_j and (gx_ij, gy_ij) = grad_i W_ij = F_ij x_ij.
 
 In r-z div v includes the hoop rate v_r / r; the hoop direction adds no vorticity. The artificial
-viscosity of a pair is scaled by (f_i + f_j) / 2 (physics/pair_terms.py): ~1 in compression, ~0 in
+viscosity of a pair is scaled by (f_i + f_j) / 2 (physics/artificial_viscosity.py): ~1 in compression, ~0 in
 shearing or rotating flow (plastic flow is nearly isochoric), where Monaghan's term acts as a shear
 viscosity ~ alpha c h / 8 that would add to the material's strength.
 """
@@ -21,7 +21,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics.mirrors import pair_pass
-from awj_jax.physics.pair_terms import velocity_gradient_sums
+from awj_jax.physics.pair_state import velocity_gradient_sums
 
 
 def factor(model, inp, parts, idx, pairs_of):
@@ -37,7 +37,7 @@ def factor(model, inp, parts, idx, pairs_of):
         div = div + inp.inv_r * parts.v[:, 0]  # the hoop direction adds no vorticity
     a, b = jnp.abs(div), jnp.abs(curl)
     f = a / (a + b + 1e-4 * parts.c / model.h)
-    return jnp.where(parts.moving, f, 1.0)  # boundaries take their partner's factor (see pair_terms)
+    return jnp.where(parts.moving, f, 1.0)  # boundaries take their partner's factor (artificial_viscosity)
 
 
 def velocity_derivative_terms(model, inp, pairs, refl):

@@ -1,6 +1,6 @@
 """Renormalised density gradient: the pre-pass of Antuono's density diffusion.
 
-Molteni & Colagrossi's density diffusion (physics/pair_terms.py) diffuses the difference
+Molteni & Colagrossi's density diffusion (physics/continuity.py) diffuses the difference
 2 (rho_j - rho_i) x_ji / r_ij^2. For a linear density field rho = a + g . x that sum vanishes inside a full
 neighbourhood only; at a free surface it is O(1/h) x |g| h^2 = O(h) per unit delta h c and it smooths
 a physical gradient, which for a solid is its elastic volumetric strain (a bending plate's tension and
@@ -29,7 +29,7 @@ import jax.numpy as jnp
 
 from awj_jax.physics import gradients
 from awj_jax.physics.mirrors import pair_pass
-from awj_jax.physics.pair_terms import own_material_areas
+from awj_jax.physics.pair_state import own_material_areas
 
 
 def density_gradient(model, inp, parts, idx, pairs_of):

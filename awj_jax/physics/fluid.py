@@ -48,7 +48,8 @@ from awj_jax.physics import solid as solid_lib
 from awj_jax.physics import walls as walls_lib
 from awj_jax.physics.mirrors import pair_pass
 from awj_jax.physics.pair_inputs import PairInputs, PairSums
-from awj_jax.physics.pair_terms import pair_terms, row_mask
+from awj_jax.physics.pair_state import row_mask
+from awj_jax.physics.pair_terms import pair_terms
 from awj_jax.physics.pairs import build_pairs, map_rows
 from awj_jax.pytree import replace
 from awj_jax.state import Rates

@@ -7,7 +7,7 @@ V_j = m_j / eta_j as in the velocity gradient):
 
 and the corrected gradient is B_i grad_i W_ij with B_i = M_i^-T, so that
 sum_j V_j (f_j - f_i) B_i grad_i W_ij is exact for any linear f. The stress force between solid
-particles of one material, (sigma_i B_i + sigma_j B_j) . grad_i W_ij / (eta rho) (physics/pair_terms.py,
+particles of one material, (sigma_i B_i + sigma_j B_j) . grad_i W_ij / (eta rho) (physics/stress_force.py,
 ``corrected_stress_force``), stays antisymmetric in (i, j) and is the exact work conjugate of the
 corrected velocity gradient. M must be known before the force pass, hence a pass of its own over the rows.
 """
@@ -18,7 +18,7 @@ import jax.numpy as jnp
 
 from awj_jax.physics import gradients
 from awj_jax.physics.mirrors import pair_pass
-from awj_jax.physics.pair_terms import pair_mask
+from awj_jax.physics.pair_state import own_material_areas
 
 
 def inverse_moments(model, inp, parts, idx, pairs_of):
@@ -33,8 +33,4 @@ def inverse_moments(model, inp, parts, idx, pairs_of):
 def moment_terms(model, inp, pairs):
     """Row sums (mxx, mxy, myx, myy), each (B,), of M over the pairs of one material (pairs may be
     mirrored: their dx, dy are)."""
-    g, own = pairs.gather, pairs.own
-    vol = jnp.where(pair_mask(model, inp, pairs), g(inp.mass) / g(inp.eta), 0.0)
-    if model.interfaces:
-        vol = jnp.where(own(inp.mat)[:, None] == g(inp.mat), vol, 0.0)
-    return gradients.moment_sums(vol, pairs)
+    return gradients.moment_sums(own_material_areas(model, inp, pairs), pairs)

@@ -7,15 +7,25 @@ renormalised by M_i^-1 (Randles & Libersky 1996; Bonet & Lok 1999) makes the gra
 field, also near free surfaces and on disordered particles. The strain rate and spin of the solids follow
 from the corrected velocity gradient as eps_dot = (L + L^T)/2 and Omega = (L - L^T)/2.
 
-The velocity gradients of the project take their plain sums L from the pair pass (physics/pair_terms.py,
-corrected in physics/fluid.py) or from :func:`awj_jax.physics.pair_terms.velocity_gradient_sums` (the
-pre-pass of physics/av_reconstruction.py), and their correction from these three functions, which the
-corrected stress force's pre-pass (physics/force_correction.py) shares.
+The velocity gradients of the project take their plain sums L from :func:`gradient_sums`, in the pair pass
+(physics/pair_terms.py, corrected in physics/fluid.py) and in the pre-passes
+(:func:`awj_jax.physics.pair_state.velocity_gradient_sums`: physics/balsara.py, av_reconstruction.py), and
+their correction from the three functions below, which the corrected stress force's pre-pass
+(physics/force_correction.py) shares.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+
+
+def gradient_sums(vol, du, dw, pairs):
+    """(lxx, lxy, lyx, lyy), each (B,): the plain SPH velocity gradient L_ab = sum_j V_j (v_j - v_i)_a grad_i W_ij,b
+    of one block, with the areas ``vol`` (B, K) (zero on the pairs that do not count) and the velocity
+    differences (du, dw) = v_i - v_j (B, K) each (a mirror image's velocity reflected)."""
+    gx, gy = pairs.f * pairs.dx, pairs.f * pairs.dy
+    return (jnp.sum(-vol * du * gx, axis=1), jnp.sum(-vol * du * gy, axis=1),
+            jnp.sum(-vol * dw * gx, axis=1), jnp.sum(-vol * dw * gy, axis=1))
 
 
 def moment_sums(vol, pairs):

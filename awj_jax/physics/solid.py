@@ -16,7 +16,7 @@ material is in tension, which removes the tensile (clumping) instability.
 :func:`tensile_part` gives diag(sigma'_k > 0) rotated back, over rho^2, so
 R = -eps * tensile_part; the same part is what a solid drops across a
 material interface (tension-free contact: the contact stress is built in
-physics/fluid.py and used in physics/pair_terms.py).
+physics/fluid.py and used in physics/stress_force.py).
 
 Stress update within a leap-frog step
 -------------------------------------
