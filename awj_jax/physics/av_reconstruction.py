@@ -1,6 +1,6 @@
 """Reconstructed artificial viscosity: Monaghan's term on velocities extrapolated to the pair midpoint.
 
-Monaghan's viscosity (physics/pair_terms.py) acts on the pair's velocity difference v_ij . x_ij, which in a
+Monaghan's viscosity (physics/artificial_viscosity.py) acts on the pair's velocity difference v_ij . x_ij, which in a
 smooth flow is O(h |grad v|): in the plastic flow of a Taylor bar's mushroom it adds a viscous stress
 ~ alpha rho c h |grad v| / 8 to the material's strength on every compressing pair, an O(h) bias. As in
 Christensen (1990) for finite elements and Frontiere, Raskin & Owen (2017) and Rosswog (2020, MAGMA2) for SPH,
@@ -19,7 +19,7 @@ so that in a linear field (s_i = s_j = v_ij . x_ij) the difference vanishes, v^_
 viscosity is off; where the two slopes disagree (a shock, particle-scale noise: slopes of opposite sign)
 Phi -> 0 and the viscosity is Monaghan's. Monaghan's phi_ij is evaluated with
 
-    a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),    k = RECONSTRUCTION_CAP = 8 (physics/pair_terms.py),
+    a_ij = min(0, max(v^_ij . x_ij, k v_ij . x_ij)),    k = RECONSTRUCTION_CAP = 8 (physics/artificial_viscosity.py),
 
 in place of v_ij . x_ij. It is nonzero only where the pair approaches (v_ij . x_ij < 0), so the term always
 dissipates (its work is that of the pair force on the real velocities). It may exceed Monaghan's: where a
@@ -51,9 +51,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics import gradients
-from awj_jax.physics.mirrors import with_mirrors
-from awj_jax.physics.pair_terms import velocity_gradient_sums
-from awj_jax.physics.pairs import map_rows
+from awj_jax.physics.mirrors import pair_pass
+from awj_jax.physics.pair_state import velocity_gradient_sums
 
 
 def velocity_gradient(model, inp, parts, idx, pairs_of):
@@ -62,12 +61,8 @@ def velocity_gradient(model, inp, parts, idx, pairs_of):
     inp: the step's :class:`~awj_jax.physics.pair_inputs.PairInputs`; parts: Particles; idx (N, K) Dense
     neighbour index; pairs_of(idx_b, rows) -> the Pairs of a block of rows. Zero on non-moving rows.
     """
-    def block(idx_b, rows):
-        pairs = pairs_of(idx_b, rows)
-        return with_mirrors(model, parts.x, pairs, rows, pairs_of,
-                            lambda pr, refl: gradient_terms(model, inp, pr, refl))
-
-    lxx, lxy, lyx, lyy, mxx, mxy, myx, myy = map_rows(model.row_block, block, idx)
+    lxx, lxy, lyx, lyy, mxx, mxy, myx, myy = pair_pass(model, parts.x, idx, pairs_of,
+                                                        lambda pr, refl: gradient_terms(model, inp, pr, refl))
     grad = jnp.stack([jnp.stack([lxx, lxy], -1), jnp.stack([lyx, lyy], -1)], -2)
     G = gradients.apply_correction(grad, mxx, mxy, myx, myy).reshape(-1, 4)
     return jnp.where(parts.moving[:, None], G, 0.0)
