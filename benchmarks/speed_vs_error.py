@@ -1,6 +1,6 @@
 """Speed against error: what each setting (resolution, precision, kernel, h/dx) costs and what it buys.
 
-Five cases, each against a reference that is not the point itself:
+Four cases, each against a reference that is not the point itself:
 
 * ``water-hammer``: reflected-shock plateau pressure against the Hugoniot
   (:mod:`awj_jax.validation.water_hammer`, analytic);
@@ -10,9 +10,10 @@ Five cases, each against a reference that is not the point itself:
   axisymmetric finite-element bar of the same constants (:mod:`awj_jax.validation.taylor_bar`,
   :mod:`awj_jax.fem`; the case ``taylor-bar-cu-146-fem``), computed once per run;
 * ``grain-impact``: the garnet triangle into TC4 at normal incidence, deepest tip penetration against
-  the run at the finest dx of the sweep (:mod:`awj_jax.validation.grain_impact`);
-* ``cutting``: the kerf depth of the ``cutting`` scene, shortened to ``time.t_end`` =
-  ``CUTTING_T_END``, against a run at half the finest dx.
+  the run at the finest dx of the sweep (:mod:`awj_jax.validation.grain_impact`).
+
+The kerf's speed against error is an ensemble figure (a single seed's kerf is a threshold event: whether
+its grain hits decides it), made by ``benchmarks/kerf_convergence.py`` from the same seeds at several dx.
 
 Each point (and each reference run) is a fresh process (benchmarks/timing.child_point), so neither
 compiled programs nor x64 leak between points. Per point: ``process_s`` (the whole child: start,
@@ -47,8 +48,7 @@ from speed_vs_error_tables import markdown, pareto, picks, rel_error
 from timing import child_point
 
 RESULTS = Path(__file__).resolve().parent / "results"
-CASES = ("water-hammer", "taylor-green", "taylor-bar", "grain-impact", "cutting")
-CUTTING_T_END = 1.5e-7  # [s]: the first grain's crater (the scene's 1.3 us would take ~15 min a point)
+CASES = ("water-hammer", "taylor-green", "taylor-bar", "grain-impact")
 TG_T_END = 2.0  # Taylor-Green end time of the full sweep (the PySPH points' end time too)
 FEM_NR = 6  # elements across the bar radius of the FEM reference (the validation case uses 12: 19.80 / 11.99 mm
 # at 6 against 19.81 / 12.08 mm at 12, awj_jax.validation.taylor_bar; 6 is a quarter of the cost)
@@ -88,9 +88,6 @@ SWEEPS = {
         "full": ([_s(dx=d) for d in (1.44e-5, 7.2e-6)] + [_s(dx=1.44e-5, precision=F64)],
                  _s(dx=4.8e-6, reference=True)),
         "quick": ([_s(dx=1.44e-5)], _s(dx=7.2e-6, reference=True))},
-    "cutting": {
-        "full": ([_s(dx=d) for d in (3e-5, 2e-5)] + [_s(dx=2e-5, precision=F64)], _s(dx=1e-5, reference=True)),
-        "quick": ([_s(dx=4e-5)], _s(dx=2e-5, reference=True))},
 }
 
 DESCRIPTIONS = {
@@ -102,8 +99,6 @@ DESCRIPTIONS = {
                    "axisymmetric finite elements (awj_jax.fem), same constants, computed here"),
     "grain-impact": ("garnet triangle at 170 m/s into Ti-6Al-4V, normal incidence: deepest tip penetration",
                      "the same run at the finest dx (the reference run below)"),
-    "cutting": (f"scene 'cutting' to t_end = {CUTTING_T_END:g} s: kerf depth of the connected target",
-                "the same run at half the finest dx (the reference run below)"),
 }
 
 
@@ -210,30 +205,8 @@ def _grain_impact(setting: dict, quick: bool) -> dict:
             "energy_drift": out["energy_drift"]}
 
 
-def _cutting(setting: dict, quick: bool) -> dict:
-    from awj_jax.config import load_scene
-    from awj_jax.kerf_history import snapshot_kerf, target_grid, target_mask
-    from awj_jax.material_record import scene_record
-    from awj_jax.scene import material_names
-    from awj_jax.simulate import prepare
-    from awj_jax.snapshot import snapshot_fields
-
-    t_end = 5e-8 if quick else CUTTING_T_END
-    scene, _ = load_scene("cutting", [*overrides(setting), f"time.t_end={t_end!r}"])
-    prep = prepare(scene)
-    state, nbrs = prep.start()
-    solid = scene_record(scene, material_names(scene)).solid
-    first = snapshot_fields(state, prep.built.origin)
-    dx = scene.discretisation.dx
-    edges, surface0 = target_grid(first, target_mask(first, solid), dx)
-    res = prep.run(state, nbrs)
-    kerf, *_ = snapshot_kerf(snapshot_fields(res.state, prep.built.origin), solid, edges, surface0, dx, 0.5 * dx)
-    return {"measured": kerf.depth, "units": "m", "top_width_m": kerf.top_width, "removed_area_m2": kerf.removed_area,
-            "t_end": float(res.state.time), "failed_particles": res.n_failed}
-
-
 MEASURE = {"water-hammer": _water_hammer, "taylor-green": _taylor_green, "taylor-bar": _taylor_bar,
-           "grain-impact": _grain_impact, "cutting": _cutting}
+           "grain-impact": _grain_impact}
 
 
 def point(case: str, setting: dict, quick: bool) -> dict:
