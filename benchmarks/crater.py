@@ -11,8 +11,9 @@ and on the three coarsest (h = 1 / (s/dx)), the observed order, f_ext and GCI_21
 R/dx = 8, 12, 16 and 150, 400 m/s, and the same block in plane-strain finite elements at R/h = 8, 12, 16
 (:func:`awj_jax.validation.indenter_impact.fem_cylinder`), each figure with its grid study, and the SPH's
 finest run against the finite elements' Richardson value (else their finest) with the verification case's
-tolerances (``comparison``). ``--probe NAME KEY=VALUE ...`` runs the SPH cylinder again with other scene
-settings (e.g. numerics) and writes it, with its own comparison, to ``cylinder.probes.NAME``.
+tolerances (``comparison``). ``--probe NAME KEY=VALUE ...`` runs only the studies of ``--what`` again with
+other scene settings (e.g. numerics) and writes them to ``cylinder.probes.NAME`` (with its own comparison)
+and ``triangle.probes.NAME``.
 
 Each run is its own process, kept in ``--work`` (a rerun runs only what is missing). Writes
 ``benchmarks/results/crater.json`` (the entries run now replace theirs, the others are kept) with the
@@ -42,9 +43,11 @@ DX_OF = {16: 7.2e-6, 24: 4.8e-6, 32: 3.6e-6, 48: 2.4e-6}  # the scene's dx at ea
 FIGURES = ("crater_depth_m", "residual_crater_depth_m", "rebound_speed", "spin")
 
 
-def one_run(dx: float, deg: float, path: Path) -> dict:
-    """Run one triangle impact in a subprocess (its own JAX process), cached in ``path``."""
-    return _cached(path, "from awj_jax.validation.grain_impact import run_tc4_impact as f", f"f({dx!r}, {deg!r})")
+def one_run(dx: float, deg: float, path: Path, overrides: tuple = ()) -> dict:
+    """Run one triangle impact in a subprocess (its own JAX process) with the scene ``overrides``, cached in
+    ``path``."""
+    call = f"f({dx!r}, {deg!r}, {tuple(overrides)!r})" if overrides else f"f({dx!r}, {deg!r})"
+    return _cached(path, "from awj_jax.validation.grain_impact import run_tc4_impact as f", call)
 
 
 def cylinder_run(dx: float, speed: float, path: Path, overrides: tuple = ()) -> dict:
@@ -97,15 +100,16 @@ def studies(runs: list[dict], figures=FIGURES, level: str = "side_over_dx") -> d
     return out
 
 
-def triangle_study(args, work: Path) -> dict:
-    """The ``triangle`` entry: grain-impact-tc4 at each s/dx and incidence."""
-    levels = sorted(args.side_over_dx)  # coarsest first: a run cut short leaves the cheap ones done
-    triangle = {"scene": "grain-impact-tc4", "precision": "float32", "incidences": {}}
+def triangle_study(args, work: Path, overrides: tuple = (), tag: str = "", levels=None) -> dict:
+    """The ``triangle`` entry: grain-impact-tc4 at each s/dx and incidence, with the scene ``overrides`` (a
+    numerics probe, cached under its ``tag``)."""
+    levels = sorted(levels or args.side_over_dx)  # coarsest first: a run cut short leaves the cheap ones done
+    triangle = {"scene": "grain-impact-tc4", "precision": "float32", "overrides": list(overrides), "incidences": {}}
     for deg in args.angles:
         runs = []
         for k in levels:
-            r = one_run(DX_OF[k], deg, work / f"tc4_{deg:g}deg_sdx{k}.json")
-            print(f"{deg:g} deg, s/dx {k}: depth {r['crater_depth_m'] * 1e6:.3f} um, residual "
+            r = one_run(DX_OF[k], deg, work / f"tc4{tag and '_' + tag}_{deg:g}deg_sdx{k}.json", overrides)
+            print(f"{tag and tag + ' '}{deg:g} deg, s/dx {k}: depth {r['crater_depth_m'] * 1e6:.3f} um, residual "
                   f"{r['residual_crater_depth_m'] * 1e6:.3f} um, rebound {r['rebound_speed']:.1f} m/s, spin "
                   f"{r['spin']:.4g} rad/s ({r['particles']} particles, {r['steps']} steps, {r['wall_s']:.0f} s)",
                   flush=True)
@@ -224,8 +228,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cylinder-speeds", type=float, nargs="+", default=[150.0, 400.0], help="[m/s]")
     ap.add_argument("--fem-radius-over-h", type=float, nargs="+", default=[8, 12, 16], help="finite-element R/h")
     ap.add_argument("--probe", nargs="+", metavar="ARG", default=None,
-                    help="NAME KEY=VALUE ...: the cylinder again with these scene settings (the same speeds and "
-                         "R/dx), written to cylinder.probes.NAME with its comparison")
+                    help="NAME KEY=VALUE ...: only the studies of --what again with these scene settings (the same "
+                         "speeds, angles and resolutions), written to cylinder.probes.NAME (with its comparison) "
+                         "and triangle.probes.NAME")
     ap.add_argument("--work", default="runs/crater")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
@@ -234,15 +239,18 @@ def main(argv=None) -> int:
     out = Path(args.out)
     doc = json.loads(out.read_text()) if out.exists() else {}
     doc["machine"] = machine_info(jax_runtime=False)
-    if "triangle" in args.what:
-        doc["triangle"] = triangle_study(args, work)
-    if "cylinder" in args.what:
+    if "triangle" in args.what and not args.probe:
+        doc["triangle"] = triangle_study(args, work) | {"probes": doc.get("triangle", {}).get("probes", {})}
+    if "cylinder" in args.what and not args.probe:
         doc.setdefault("cylinder", {})["sph"] = cylinder_study(args, work)
-    if "fem" in args.what:
+    if "fem" in args.what and not args.probe:
         doc.setdefault("cylinder", {})["fem_same_block"] = fem_study(args, work)
     if args.probe:
         name, overrides = args.probe[0], tuple(args.probe[1:])
-        doc.setdefault("cylinder", {}).setdefault("probes", {})[name] = cylinder_study(args, work, overrides, name)
+        if "cylinder" in args.what:
+            doc.setdefault("cylinder", {}).setdefault("probes", {})[name] = cylinder_study(args, work, overrides, name)
+        if "triangle" in args.what:
+            doc.setdefault("triangle", {}).setdefault("probes", {})[name] = triangle_study(args, work, overrides, name)
     cyl = doc.get("cylinder", {})
     if "sph" in cyl and "fem_same_block" in cyl:
         cyl["comparison"] = comparison(cyl["sph"], cyl["fem_same_block"])
