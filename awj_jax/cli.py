@@ -180,12 +180,13 @@ def _cmd_run(args) -> int:
 
         check_lattice(scene, strict=True)
     # JAX loads from here on: the scene and the output path are valid
-    from awj_jax import compile_cache
+    from awj_jax import compile_cache, precision
     from awj_jax.cli_commands import analyse as analyse_kerf
     from awj_jax.cli_commands import plot_files
     from awj_jax.simulate import run_scene
 
     compile_cache.enable()
+    precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
 
     cutting = bool(scene.grains) or any(b.role == "fluid" for b in scene.blocks)
     analyse = scene.time.snapshots and cutting

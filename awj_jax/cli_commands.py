@@ -63,7 +63,10 @@ def cmd_validate(args) -> int:
         check_case_name(name)
     if args.markdown:
         check_markdown(args.markdown)  # before hours of cases
+    from awj_jax import precision
     from awj_jax.validation import run_case, write_markdown
+
+    precision.switch_on(precision.requested(args.overrides))  # --set asks float64 of every case
 
     results = []
     for name in names:
@@ -156,18 +159,20 @@ def cmd_montecarlo(args) -> int:
 
         with open_client(spec) as client:  # (a tcp:// scheduler that does not answer: before JAX loads)
             check_workers(client)
-            from awj_jax import compile_cache
+            from awj_jax import compile_cache, precision
 
             cache = compile_cache.enable()  # the workers use it too
+            precision.switch_on(scene.discretisation.precision)  # the workers scope theirs (run_task)
             res = monte_carlo_dask(scene, seeds, out, client, batch_size=args.batch, resume=not args.no_resume,
                                    progress=not args.quiet, compile_cache=cache is not None, target=target,
                                    report=say)
     else:
         # JAX loads from here on
-        from awj_jax import compile_cache
+        from awj_jax import compile_cache, precision
         from awj_jax.montecarlo import monte_carlo as run_mc
 
         compile_cache.enable()
+        precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
         res = run_mc(scene, seeds, out, batch_size=args.batch, resume=not args.no_resume, progress=not args.quiet,
                      target=target, report=say)
     from awj_jax.montecarlo import METRICS, plot_monte_carlo, read_monte_carlo

@@ -86,7 +86,9 @@ class Discretisation:
     dx: float = spec(doc="initial particle spacing", units="m", min=0.0, min_exclusive=True)
     h_factor: float = spec(1.3, doc="smoothing length / particle spacing", min=0.8, max=3.0)
     kernel: Literal["cubic", "wendland"] = spec("cubic", doc="SPH kernel")
-    precision: Literal["float32", "float64"] = spec("float32", doc="floating-point precision")
+    precision: Literal["float32", "float64"] = spec(
+        "float32", doc="floating-point precision (float64 needs JAX's x64 mode: awj switches it on, Python code "
+        "uses awj_jax.precision.float64())")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -135,10 +135,13 @@ def run_task(scene_toml: str, group: list[int], pad: int, compile_cache: bool = 
         from awj_jax import compile_cache as cache
 
         cache.enable()
+    from awj_jax import precision
+
     scene = _scene(scene_toml)
     mesh = seeds_mesh() if len(jax.local_devices()) > 1 else None
-    res = run_group(scene, group, pad, mesh=mesh)
-    samples = jax.tree.map(lambda v: np.asarray(v) if isinstance(v, jax.Array) else v, res.samples)
+    with precision.scope(scene.discretisation.precision):  # the task's arrays made and read inside it
+        res = run_group(scene, group, pad, mesh=mesh)
+        samples = jax.tree.map(lambda v: np.asarray(v) if isinstance(v, jax.Array) else v, res.samples)
     return {"samples": samples, "status": res.status, "wall_s": res.wall_s, "particle_steps": res.particle_steps,
             "devices": ", ".join(str(d) for d in jax.local_devices())}
 

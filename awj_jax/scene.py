@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awj_jax import precision
 from awj_jax.config import Scene
 from awj_jax.kernels import SUPPORT
 from awj_jax.lattice import block_points, block_spacing, check_lattice
@@ -63,13 +64,10 @@ class Built:
 
 
 def dtype_of(scene: Scene):
-    """Array dtype of a scene. Asking for float64 switches on JAX's x64 mode
-    (a process-wide JAX setting; without it float64 arrays silently become
-    float32)."""
-    if scene.discretisation.precision == "float64":
-        jax.config.update("jax_enable_x64", True)
-        return jnp.float64
-    return jnp.float32
+    """Array dtype of a scene. A float64 scene needs JAX's x64 mode on already (it is never switched here):
+    a one-line ConfigError otherwise (:mod:`awj_jax.precision`)."""
+    precision.require(scene.discretisation.precision)
+    return jnp.float64 if scene.discretisation.precision == "float64" else jnp.float32
 
 
 CPU_ROW_BLOCK = 4096  # rows per block: keeps a block's (B, K) pair arrays in cache
@@ -199,15 +197,15 @@ def build(scene: Scene, layouts=None) -> Built:
     draws its own from its seed.
     """
     check_lattice(scene)
-    dtype = dtype_of(scene)
     names = material_names(scene)
     mats = resolve(names, scene.materials)
-    table = MaterialTable.build(mats, dtype)
     dx = scene.discretisation.dx
     rows = block_rows(scene, names, mats)
     _check_duplicates(rows.x, dx)
     kinds = MaterialKinds.of(mats)
     _check_scene_physics(scene, kinds)
+    dtype = dtype_of(scene)  # the scene's own errors before the x64 mode's
+    table = MaterialTable.build(mats, dtype)
     fed = fed_jet(scene)
 
     grains = None

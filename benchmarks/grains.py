@@ -85,10 +85,12 @@ seed = 0
 
 def point(target: int, grains: bool, precision: str, steps: int, n_grains: int) -> dict:
     """One measurement, in its own process."""
+    from awj_jax import precision as precision_mode
     from awj_jax.config import parse_scene
     from awj_jax.simulate import prepare
 
     text, dx = scene_toml(target, grains, precision, n_grains)
+    precision_mode.switch_on(precision)  # a point is its own process: the program's choice, at its start
     prep = prepare(parse_scene(text))
     runner = prep.runner
     state, nbrs = prep.start()

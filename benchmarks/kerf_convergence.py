@@ -102,11 +102,13 @@ def estimated_particle_steps(scene: str, dx: float, t_end: float | None) -> floa
 
 def particle_count(scene: str, dx: float, precision: str) -> int:
     """Particles of the scene's seed-0 member at dx (grain nodes and spare slots included)."""
+    from awj_jax import precision as precision_mode
     from awj_jax.config import load_scene
     from awj_jax.scene import build
 
     sc, _ = load_scene(scene, [f"discretisation.dx={dx!r}", f"discretisation.precision={precision}"])
-    return int(build(sc).particles.n)
+    with precision_mode.scope(precision):
+        return int(build(sc).particles.n)
 
 
 def analyse(ensembles: list[dict], precision_pair: tuple[dict, dict] | None = None) -> dict:

@@ -175,12 +175,14 @@ def throughput(target: int, precision: str, steps: int, h_factor: float = 1.3) -
     import numpy as np
     from timing import warm_then_time
 
+    from awj_jax import precision as precision_mode
     from awj_jax.config import parse_scene
     from awj_jax.simulate import prepare
 
     chunk = min(steps, 100)
     text, dx = impact_scene_toml(target, precision, chunk, h_factor)
     scene = parse_scene(text)
+    precision_mode.switch_on(precision)  # a point is its own process: the program's choice, at its start
     prep = prepare(scene)
     state, nbrs = prep.start()
     res, start, warm, compile_s, reruns, realloc = warm_then_time(prep.runner, state, nbrs, steps, chunk)

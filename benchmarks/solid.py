@@ -132,11 +132,13 @@ def throughput_point(geometry: str, target: int, precision: str, steps: int) -> 
     """One measurement (run in its own process): build, warm up, time ``steps`` steps."""
     import numpy as np
 
+    from awj_jax import precision as precision_mode
     from awj_jax.config import parse_scene
     from awj_jax.simulate import prepare
 
     chunk = min(steps, 100)
     text, dx = block_scene_toml(geometry, target, precision, chunk)
+    precision_mode.switch_on(precision)  # a point is its own process: the program's choice, at its start
     prep = prepare(parse_scene(text))
     runner = prep.runner
     state, nbrs = prep.start()

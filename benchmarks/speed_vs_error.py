@@ -241,6 +241,9 @@ def point(case: str, setting: dict, quick: bool) -> dict:
     t0 = time.perf_counter()
     load_before = load_average()
     clock = _instrument()
+    from awj_jax import precision
+
+    precision.switch_on(setting.get("precision", "float32"))  # its own process: the program's choice
     out = MEASURE[case](setting, quick)
     stepping = clock["run_s"] - clock["compile_in_run_s"]
     return {"setting": setting, "label": label(setting), **out, "particles": clock["particles"],

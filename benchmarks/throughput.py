@@ -34,6 +34,7 @@ def one_point(scene_name: str, target: int, dtype: str, steps: int) -> dict:
     """Run in a subprocess-free way: build, warm up, time ``steps`` steps."""
     import jax
 
+    from awj_jax import precision
     from awj_jax.config import load_scene
     from awj_jax.simulate import prepare
     from awj_jax.validation.taylor_green import initial_particles
@@ -48,6 +49,7 @@ def one_point(scene_name: str, target: int, dtype: str, steps: int) -> dict:
     ov += [f"discretisation.precision={dtype}", "time.snapshots=0", "time.t_end=1.0",
            f"time.chunk_steps={min(steps, 100)}"]
     scene, _ = load_scene(scene_name, ov)
+    precision.switch_on(dtype)  # a point is its own process: the program's choice, at its start
     prep = prepare(scene)
     parts = prep.built.particles
     if scene_name == "taylor-green":

@@ -1,10 +1,11 @@
-"""Shared fixtures: float64 switched on per test, and the float64 switch scoped to the test that set it.
+"""Shared fixtures: float64 switched on per test or per module, and the x64 mode kept from leaking.
 
-JAX's x64 mode is process-wide, and building a float64 scene switches it on (awj_jax.scene.dtype_of).
-Two autouse fixtures keep one test's setting from reaching another: each module starts with the setting
-the process had before it and gives it back at its end, and each test gives back the setting it found
-(after the module's own fixtures ran, so a module whose fixture builds a float64 scene keeps float64 for
-its tests, and only for them).
+Building a float64 scene needs JAX's x64 mode on and never switches it (awj_jax.precision): a test that
+builds one takes :func:`x64` (the scoped switch, ``awj_jax.precision.float64()``, for the test), and a
+module fixture that builds one takes :func:`x64_module` (for the module). The command line, called
+in-process, switches the mode on for the whole process; two autouse fixtures keep that from reaching
+another test: each module starts with the setting the process had before it and gives it back at its end,
+and each test gives back the setting it found.
 
 The tests call the command line in-process, and the command line turns on JAX's persistent compilation
 cache for the whole process (awj_jax/compile_cache.py). The suite turns it off (AWJ_COMPILE_CACHE=off,
@@ -111,8 +112,28 @@ def _x64_per_test():
 
 @pytest.fixture
 def x64():
-    """Run a test in float64 (restores the previous setting afterwards)."""
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    yield
-    _restore(old)
+    """Run a test with JAX's x64 mode on (awj_jax.precision.float64(): the setting before it comes back)."""
+    from awj_jax import precision
+
+    with precision.float64():
+        yield
+
+
+@pytest.fixture(scope="module")
+def x64_module():
+    """JAX's x64 mode on for a module: for module fixtures that build a float64 scene, and the tests that use
+    what they built."""
+    from awj_jax import precision
+
+    with precision.float64():
+        yield
+
+
+@pytest.fixture
+def in_precision(precision):
+    """For a test parametrized by ``precision``: JAX's x64 mode on for its "float64" runs
+    (awj_jax.precision.scope)."""
+    from awj_jax import precision as precision_mode
+
+    with precision_mode.scope(precision):
+        yield

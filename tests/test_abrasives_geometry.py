@@ -210,16 +210,14 @@ def _fill_many(shape: GrainShape, n=24, seed=0, dtype=np.float64):
 @pytest.fixture(scope="module")
 def filled():
     """Nodes of 24 placements of each shape, float64 (one compilation per shape)."""
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    try:
+    from awj_jax import precision
+
+    with precision.float64():
         out = {}
         for name, shape in SHAPES.items():
             centres, thetas, origin, g = _fill_many(shape)
             out[name] = (centres, thetas, origin, jax.tree_util.tree_map(np.asarray, g))
         return out
-    finally:
-        jax.config.update("jax_enable_x64", old)
 
 
 @pytest.mark.parametrize("name", sorted(SHAPES))

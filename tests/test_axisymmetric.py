@@ -35,7 +35,7 @@ def _interior(x, nr=20, nz=30, margin=4):
     return (x[:, 0] < (nr - margin) * DX) & (x[:, 1] > margin * DX) & (x[:, 1] < (nz - margin) * DX)
 
 
-def test_masses_are_per_radian():
+def test_masses_are_per_radian(x64):
     b = _axi()
     x = np.asarray(b.particles.x)
     assert np.allclose(np.asarray(b.particles.mass), 8960.0 * x[:, 0] * DX * DX)

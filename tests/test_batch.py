@@ -49,16 +49,12 @@ def assert_member_matches(states, b, ref, n):
 def plain():
     """(scene, batch, result) of seeds 0 and 2 of the float64 tiny scene run to its end, nothing tripped (the
     reference of the stopped-member tests, which reuse its compiled chunk)."""
-    import jax
+    from awj_jax import precision
 
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    try:
+    with precision.float64():  # the tests that use it take x64 too
         scene = tiny()
         batch = build_batch(scene, [0, 2])  # 20 and 19 grain nodes: the node passes' filler row is used
         return scene, batch, BatchRunner(batch).run(scene.time.t_end, sample_times=SAMPLES, on_sample=_times)
-    finally:
-        jax.config.update("jax_enable_x64", old)
 
 
 SAMPLES = (0.0, 2e-8, 4e-8, 6e-8)
@@ -287,16 +283,15 @@ def test_a_batch_draws_one_layout_per_seed_whatever_the_precision_or_what_ran_be
     and every later batch float64 ones, so a resumed Monte Carlo whose first batch was a later one differed)."""
     import jax
 
+    from awj_jax import precision
     from awj_jax.batch import draw_layouts, member
     from awj_jax.scene_grains import grain_placement
 
     scene = tiny(precision="float64")
-    old = jax.config.jax_enable_x64
-    try:
-        jax.config.update("jax_enable_x64", False)
+    with jax.enable_x64(False):
         first = draw_layouts(scene, [0, 1])[0]
         assert first.centres.dtype == np.float32 and first.angles.dtype == np.float32
-        jax.config.update("jax_enable_x64", True)
+    with precision.float64():
         again = draw_layouts(scene, [0, 1])[0]
         single = draw_layouts(tiny(precision="float32"), [0, 1])[0]
         for other in (again, single):
@@ -306,8 +301,6 @@ def test_a_batch_draws_one_layout_per_seed_whatever_the_precision_or_what_ran_be
         _, c, a, _ = grain_placement(alone, 0)  # the path of `awj run --seed 1`
         _, cb, ab, _ = grain_placement(alone, 0, member(first, 1))
         assert np.array_equal(c, cb) and np.array_equal(a, ab)
-    finally:
-        jax.config.update("jax_enable_x64", old)
 
 
 @pytest.mark.slow  # ~1 min on 2 cores

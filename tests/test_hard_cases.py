@@ -37,7 +37,7 @@ def _energy(d):
 
 
 @pytest.mark.parametrize("precision", ["float32", pytest.param("float64", marks=pytest.mark.slow)])  # (CI time)
-def test_water_at_600_m_s_on_tc4(precision):
+def test_water_at_600_m_s_on_tc4(precision, in_precision):
     prep = prepare(parse_scene(water_on_tc4_600(precision)))
     state, nbrs = prep.start()
     res = prep.run(state, nbrs)
@@ -56,7 +56,7 @@ def test_water_at_600_m_s_on_tc4(precision):
 
 
 @pytest.mark.parametrize("precision", ["float32", pytest.param("float64", marks=pytest.mark.slow)])  # (CI time)
-def test_tc4_bar_pulled_to_failure(precision):
+def test_tc4_bar_pulled_to_failure(precision, in_precision):
     prep = prepare(parse_scene(tc4_bar_torn(precision)))
     p = prep.built.particles
     y = np.asarray(p.x[:, 1]) + prep.built.origin[1]

@@ -35,17 +35,15 @@ def inflow_toml(precision="float64", t_end=4.0e-7, grains=True, pool=True, inflo
 
 
 @pytest.fixture(scope="module")
-def fed_run():
-    """The inflow scene run to 0.4 us in float64 (x64 on for the module's run only)."""
+def fed_run(x64_module):
+    """The inflow scene run to 0.4 us in float64 (x64 on for the module from here on)."""
     from awj_jax.simulate import prepare
 
-    old = jax.config.jax_enable_x64
     scene = parse_scene(inflow_toml(inflow_extra="reserve = 24"))
     prep = prepare(scene)
     state, nbrs = prep.start()
     res = prep.runner.run(state, nbrs, scene.time.t_end)
-    yield scene, prep, state, res
-    jax.config.update("jax_enable_x64", old)
+    return scene, prep, state, res
 
 
 def test_mass_books_close_to_round_off(fed_run):

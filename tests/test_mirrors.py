@@ -22,7 +22,7 @@ def _corner():
     return model, p, model.search.allocate(p.x).idx
 
 
-def test_both_planes_give_three_images():
+def test_both_planes_give_three_images(x64):
     model, _, _ = _corner()
     assert model.reflections == ((-1, 1), (1, -1), (-1, -1))
 

@@ -19,7 +19,7 @@ artificial_stress = 0.3
 """, extra_blocks=block("water", (0.0, 6.0e-4), (1.2e-3, 1.2e-3), name="jet", velocity=(0.0, -50.0)))
 
 
-def test_paths_read_and_write_one_leaf():
+def test_paths_read_and_write_one_leaf(x64):
     built = build(parse_scene(SOLID_ON_WATER))
     p = built.params
     assert float(get_param(p, "materials.ti6al4v.jc_a")) == pytest.approx(1060e6)
@@ -46,13 +46,13 @@ def test_paths_read_and_write_one_leaf():
     ("time.t_end", "names nothing"),
     ("materials..jc_a", "is not a path such as"),
 ])
-def test_bad_paths_are_clear_errors(path, msg):
+def test_bad_paths_are_clear_errors(path, msg, x64):
     built = build(parse_scene(SOLID_ON_WATER))
     with pytest.raises(ParamError, match=msg):
         get_param(built.params, path)
 
 
-def test_set_param_checks_the_shape():
+def test_set_param_checks_the_shape(x64):
     built = build(parse_scene(SOLID_ON_WATER))
     with pytest.raises(ParamError, match="expected"):
         set_param(built.params, "blocks.jet.velocity", 3.0)

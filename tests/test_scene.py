@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from helpers import periodic_box_toml
 
+from awj_jax import precision
 from awj_jax.cli import main
 from awj_jax.config import builtin_scenes, load_scene, parse_scene
 from awj_jax.lattice import LATTICE_TOL, LatticeWarning, check_lattice, spacing_deviations
@@ -40,7 +41,7 @@ def test_a_thin_block_warns_and_strict_refuses_a_spacing_off_dx():
         check_lattice(mild, strict=True)
 
 
-def test_the_mass_of_a_block_off_the_lattice_is_rho0_times_its_area():
+def test_the_mass_of_a_block_off_the_lattice_is_rho0_times_its_area(x64):
     """A block of 8 dx x 3.7 dx holds 8 x 4 particles of area dx x 0.925 dx: its mass is rho0 8 dx 3.7 dx."""
     scene = parse_scene(BOX, ["blocks[0].upper=[8e-4, 4.3e-4]", "blocks[0].lower=[0.0, 0.6e-4]"])
     built = build(scene)
@@ -69,8 +70,10 @@ def test_a_resolution_study_changes_dx_only(dx):
     times that area, the grain layout of a seed is the one of the scene's own dx, and float32 and float64
     hold the same particles."""
     base = build(load_scene("cutting")[0])
-    builds = {p: build(load_scene("cutting", [f"discretisation.dx={dx!r}", f"discretisation.precision={p}"])[0])
-              for p in ("float32", "float64")}
+    builds = {}
+    for p in ("float32", "float64"):
+        with precision.scope(p):
+            builds[p] = build(load_scene("cutting", [f"discretisation.dx={dx!r}", f"discretisation.precision={p}"])[0])
     b32, b64 = builds["float32"], builds["float64"]
     scene = load_scene("cutting", [f"discretisation.dx={dx!r}"])[0]
     assert b32.particles.n == b64.particles.n

@@ -117,6 +117,7 @@ LAYERS = {
     "awj_jax.kernels": FOUNDATION,
     "awj_jax.eos": FOUNDATION,
     "awj_jax.compile_cache": FOUNDATION,
+    "awj_jax.precision": FOUNDATION,  # the run's precision and the x64 switch it needs (scoped or at start)
     "awj_jax.profile": FOUNDATION,
     "awj_jax.connected": FOUNDATION,
     "awj_jax.crater_metrics": FOUNDATION,  # crater depth, diameter, pile-up, restitution: numpy only

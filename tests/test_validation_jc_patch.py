@@ -2,7 +2,6 @@
 
 import dataclasses
 
-import jax
 import numpy as np
 import pytest
 
@@ -14,14 +13,6 @@ from awj_jax.validation.jc_patch_driver import velocity_gradient
 from awj_jax.validation.jc_reference import reference_path, rigid_plastic_curve
 
 CASES = ["jc-uniaxial-strain", "jc-simple-shear"]
-
-
-@pytest.fixture
-def restore_x64():
-    """A float64 scene switches on JAX's x64 mode process-wide; put it back afterwards."""
-    old = jax.config.jax_enable_x64
-    yield
-    jax.config.update("jax_enable_x64", old)
 
 
 def test_cases_are_registered():
@@ -67,7 +58,7 @@ def test_case_float32(name):
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_case_float64(name, restore_x64):
+def test_case_float64(name):  # run_case scopes x64 to the case
     r = run_case(name, ["discretisation.precision=float64"])
     print(r.summary())
     assert r.details["precision"] == "float64"

@@ -12,7 +12,7 @@ from awj_jax.validation import taylor_green
 
 
 @pytest.fixture(scope="module")
-def case():
+def case(x64_module):
     scene, _ = load_scene("taylor-green", ["discretisation.dx=0.05", "discretisation.precision=float64"])
     return scene, build(scene).particles
 

@@ -46,15 +46,16 @@ def cmd_fit(args) -> int:
     from awj_jax.fitting.spec import load_fit
 
     spec, base = load_fit(args.fit, args.overrides)  # a bad fit file is an error before JAX loads
-    check_fit(spec, base)
+    checked = check_fit(spec, base)
     stem = Path(args.out) if args.out else Path("fits") / spec.name
     existing = claim_outputs(stem, args.overwrite)
     # JAX loads from here on
-    from awj_jax import compile_cache
+    from awj_jax import compile_cache, precision
     from awj_jax.fitting.report import outputs
     from awj_jax.fitting.run import run_fit
 
     compile_cache.enable()
+    precision.switch_on(checked.scene.discretisation.precision)  # once, for the process: the program's choice
     names = outputs(stem)
     before = _stamp(names["hdf5"])
     try:

@@ -81,6 +81,7 @@ class Case:
     description: str
     run: Callable[[tuple[str, ...]], CaseResult]
     kind: str = "verification"
+    precision: str = "float32"  # its scene's discretisation.precision (a --set may change it): run_case's scope
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -173,8 +174,14 @@ def list_cases() -> dict[str, str]:
 
 
 def run_case(name: str, overrides=()) -> CaseResult:
+    """Run case ``name`` with ``overrides`` (``--set`` strings) in the precision its scene and the overrides
+    ask for: a float64 case runs inside :func:`awj_jax.precision.scope` (JAX's x64 mode on for the case
+    alone), so a case gives the same figures alone and in ``--all``, in any order."""
+    from awj_jax import precision
+
     case = _registry()[check_case_name(name)]
-    result = case.run(tuple(overrides))
+    with precision.scope(precision.requested(overrides, case.precision)):
+        result = case.run(tuple(overrides))
     result.kind = case.kind
     return result
 

@@ -130,6 +130,6 @@ def run_collision(overrides=()) -> CaseResult:
 
 
 FREE_MOTION = Case("grain-free-motion", "spinning, translating grain in vacuum: momentum, angular momentum and "
-                   "shape to round-off (float64)", run_free_motion)
+                   "shape to round-off (float64)", run_free_motion, precision="float64")
 COLLISION = Case("grain-collision", "two grains collide: linear and angular momentum to 1e-10 (float64), no "
-                 "interpenetration", run_collision)
+                 "interpenetration", run_collision, precision="float64")
