@@ -389,16 +389,19 @@ class RunData:
         return self.snapshot(-1)
 
     def spacing(self) -> float | None:
-        """Particle spacing dx [m] of the run: meta 'dx' (``awj run`` writes it), else discretisation.dx of the
-        stored scene TOML (the resolved one, then the one as written); None where none holds a positive number."""
+        """Particle spacing dx [m] of the run, the one reader of it: discretisation.dx of the resolved scene
+        TOML (meta 'resolved_toml', where ``awj run`` writes dx, once), else, for a file written before that,
+        meta 'dx', else discretisation.dx of the scene TOML as written; None where none holds a positive
+        number. (Older files also hold dx in the /kerf attrs, which is not read.)"""
         import tomllib
 
-        candidates = [self.meta.get("dx")]
-        for text in (self.meta.get("resolved_toml"), self.scene_toml):
+        def toml_dx(text):
             try:
-                candidates.append(tomllib.loads(text).get("discretisation", {}).get("dx"))
+                return tomllib.loads(text).get("discretisation", {}).get("dx")
             except (ValueError, AttributeError, TypeError):  # no text, or TOML that does not parse
-                pass
+                return None
+
+        candidates = [toml_dx(self.meta.get("resolved_toml")), self.meta.get("dx"), toml_dx(self.scene_toml)]
         dx = next((v for v in candidates if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0), None)
         return None if dx is None else float(dx)
 

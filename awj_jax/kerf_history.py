@@ -26,7 +26,8 @@ D < 1). At each snapshot k (time t_k):
 
 Written to the run file as the group ``/kerf`` (``centres`` (C,) [m],
 ``time`` (S,) [s], ``profiles`` (S, C) [m], NaN for an empty column; attrs
-``surface0``, ``dx``, ``x_lo``, ``x_hi``, ``connect_radius`` [m]) and the table ``/tables/kerf``,
+``surface0``, ``x_lo``, ``x_hi``, ``connect_radius`` [m]; dx is the run's, read by
+:meth:`awj_jax.io.RunData.spacing`) and the table ``/tables/kerf``,
 and as ``<run>_kerf.csv`` (one row per snapshot) and ``<run>_profiles.csv``
 (x then one column per snapshot).
 """
@@ -188,8 +189,8 @@ def kerf_history(path, tol: float | None = None, band: float = 0.1) -> KerfHisto
     solid = run_materials(run).solid
     dx = run.spacing()
     if dx is None:
-        raise ValueError(f"run file {str(run.path)!r} stores no particle spacing (no meta 'dx', no scene TOML "
-                         "with discretisation.dx)")
+        raise ValueError(f"run file {str(run.path)!r} stores no particle spacing (no scene TOML with "
+                         "discretisation.dx, no meta 'dx')")
     if not len(run.steps):
         raise ValueError(f"{path}: the run has no snapshots (set time.snapshots > 0)")
     first = run.snapshot(0)
@@ -225,7 +226,7 @@ def write_hdf5(path, hist: KerfHistory) -> None:
             if name in f:
                 del f[name]
         g = f.create_group("kerf")
-        g.attrs.update({"surface0": hist.surface0, "dx": hist.dx, "x_lo": hist.x_range[0],
+        g.attrs.update({"surface0": hist.surface0, "x_lo": hist.x_range[0],
                         "x_hi": hist.x_range[1], "connect_radius": CONNECT_RADIUS_DX * hist.dx})
         for name, data in (("centres", hist.centres), ("time", hist.table["time"]), ("profiles", hist.profiles)):
             g.create_dataset(name, data=data).attrs["units"] = "s" if name == "time" else "m"

@@ -61,9 +61,10 @@ def prepare(scene: Scene) -> Prepared:
 
 
 def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
-    """The /meta attrs of a run file: versions, machine, scene name, precision, particles, dx, the
+    """The /meta attrs of a run file: versions, machine, scene name, precision, particles, the
     material rows ('materials', comma-separated) and their record (:mod:`awj_jax.material_record`:
-    material_names, material_kinds, material_failure), the overrides and the resolved scene TOML."""
+    material_names, material_kinds, material_failure), the overrides and the resolved scene TOML (which
+    holds dx, the file's one copy of it: :meth:`awj_jax.io.RunData.spacing` reads it)."""
     names = material_names(scene)
     return {
         "awj_jax_version": __version__,
@@ -73,7 +74,6 @@ def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
         "scene_name": scene.name,
         "precision": scene.discretisation.precision,
         "particles": int(prepared.built.particles.n),
-        "dx": float(scene.discretisation.dx),
         "materials": ",".join(names),
         **scene_record(scene, names).attrs(),
         "overrides": "\n".join(overrides),

@@ -280,8 +280,9 @@ def test_meta_holds_lists_of_str_and_the_run_meta_material_record(tmp_path):
 
 
 def test_the_spacing_of_a_run_file_one_rule(tmp_path):
-    """RunData.spacing: meta 'dx', else the resolved scene TOML's discretisation.dx, else the TOML as written;
-    None where none holds a positive number (kerf_history and the figures both read it)."""
+    """RunData.spacing: the resolved scene TOML's discretisation.dx, else (a file written before dx was
+    stored once) meta 'dx', else the TOML as written; None where none holds a positive number (kerf_history
+    and the figures both read it)."""
     def spacing(toml, meta):
         path = tmp_path / f"run{len(list(tmp_path.iterdir()))}.h5"
         with RunWriter(path, toml, meta=meta) as w:
@@ -289,10 +290,43 @@ def test_the_spacing_of_a_run_file_one_rule(tmp_path):
         return read_run(path).spacing()
 
     written = "[discretisation]\ndx = 3e-5\n"
-    assert spacing(written, {"dx": 1e-5, "resolved_toml": "[discretisation]\ndx = 2e-5\n"}) == 1e-5
     assert spacing(written, {"resolved_toml": "[discretisation]\ndx = 2e-5\n"}) == 2e-5
+    assert spacing(written, {"dx": 1e-5, "resolved_toml": "[discretisation]\ndx = 2e-5\n"}) == 2e-5
+    assert spacing(written, {"dx": 1e-5}) == 1e-5  # an old-style file: meta 'dx', no resolved TOML
+    assert spacing(written, {"dx": 1e-5, "resolved_toml": "not toml ["}) == 1e-5
     assert spacing(written, {"dx": True, "resolved_toml": "not toml ["}) == 3e-5
     assert spacing("not a scene", {"dx": -1.0}) is None
+
+
+def test_a_run_file_written_now_holds_dx_once(tmp_path):
+    """run_meta stores no 'dx' of its own: the resolved scene TOML holds it, and spacing reads it back; an
+    old-style file (meta 'dx' and the /kerf attr, as awj run wrote them) still reads."""
+    from scenes import periodic_box_toml
+
+    from awj_jax.config import parse_scene
+    from awj_jax.simulate import prepare, run_meta
+
+    text = periodic_box_toml(n=16, dx=2.5e-5, precision="float32")
+    scene = parse_scene(text)
+    meta = run_meta(scene, prepare(scene))
+    assert "dx" not in meta and "dx = 2.5e-05" in meta["resolved_toml"]
+    path = tmp_path / "now.h5"
+    with RunWriter(path, text, meta=meta) as w:
+        w.write_snapshot(0, 0.0, {"x": np.zeros((2, 2))})
+    with h5py.File(path) as f:
+        assert "dx" not in f["meta"].attrs
+    assert read_run(path).spacing() == 2.5e-5
+    old = tmp_path / "old.h5"
+    with RunWriter(old, "", meta={"dx": 2.5e-5}) as w:
+        w.write_snapshot(0, 0.0, {"x": np.zeros((2, 2))})
+    with h5py.File(old, "a") as f:
+        g = f.create_group("kerf")
+        g.create_dataset("centres", data=np.zeros(2))
+        g.create_dataset("profiles", data=np.zeros((1, 2)))
+        g.attrs.update({"surface0": 0.0, "dx": 2.5e-5})
+    from awj_jax.plots import read_kerf
+
+    assert read_run(old).spacing() == 2.5e-5 and read_kerf(read_run(old))["dx"] == 2.5e-5
 
 
 def test_a_snapshot_cut_short_by_a_kill_is_left_out_and_dropped_on_resume(tmp_path):

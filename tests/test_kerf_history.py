@@ -110,6 +110,7 @@ def test_history_of_a_growing_notch(tmp_path):
     with h5py.File(path) as f:
         assert f["kerf/profiles"].shape == (3, 40)
         assert f["kerf"].attrs["surface0"] == pytest.approx(0.0, abs=1e-12)
+        assert "dx" not in f["kerf"].attrs  # the run's dx is in its scene TOML, once
     # ... and as CSV, one row per snapshot / per column
     rows = list(csv.reader(open(csvs[0])))
     assert [h.split(" ")[0] for h in rows[0]] == list(KERF_COLUMNS)

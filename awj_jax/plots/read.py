@@ -79,8 +79,9 @@ def particle_spacing(run, snap: dict | None = None) -> float:
 
 
 def read_kerf(run) -> dict | None:
-    """The /kerf group of a run file as a dict (centres (C,), profiles (S, C), time (S,) [m, s]; surface0, dx),
-    or None when the file has none."""
+    """The /kerf group of a run file as a dict (centres (C,), profiles (S, C), time (S,) [m, s]; surface0, and
+    dx from :meth:`~awj_jax.io.RunData.spacing`, NaN where the file stores none), or None when the file has
+    none."""
     run = as_run(run)
     with h5py.File(run.path, "r") as f:
         if "kerf" not in f or not isinstance(f["kerf"], h5py.Group):
@@ -90,9 +91,10 @@ def read_kerf(run) -> dict | None:
             return None
         out = {"centres": g["centres"][()], "profiles": np.atleast_2d(g["profiles"][()])}
         out["time"] = g["time"][()] if "time" in g else run.times[: len(out["profiles"])]
-        for key in ("surface0", "dx"):
-            v = g.attrs.get(key)
-            out[key] = float(v) if v is not None else math.nan
+        v = g.attrs.get("surface0")
+        out["surface0"] = float(v) if v is not None else math.nan
+    dx = run.spacing()
+    out["dx"] = math.nan if dx is None else dx
     return out
 
 
