@@ -12,10 +12,10 @@ inactive, massless particles, and stacked on axis 0: every leaf of the batched
 :func:`_batched_advance`); each member keeps its own time step and stops at t_end.
 
 Neighbour lists: every member gets the capacity the widest one needs
-(:meth:`NeighborSearch.allocate_batch`). When any member's list overflows, the whole batch
+(:meth:`NeighbourSearch.allocate_batch`). When any member's list overflows, the whole batch
 is reallocated with more room and the chunk rerun from its start state, so no member is ever
 computed with a truncated list; :attr:`BatchResult.overflows` says which members overflowed.
-Only the buffer that overflowed grows (:meth:`NeighborSearch.regrown`), to what the chunk's
+Only the buffer that overflowed grows (:meth:`NeighbourSearch.regrown`), to what the chunk's
 start and end positions need: at jet impact it is the cell list that fills (a fuller
 cell), and growing the list width with it would double the cost of every later step.
 
@@ -183,7 +183,7 @@ def _batched_advance(model, n_steps: int):
     :func:`integrate.finish`. The update is where a plain ``vmap`` of the whole step loses: jax-md
     decides per list with a ``lax.cond`` whether to rebuild, and under ``vmap`` that cond's batched
     predicate turns it into a ``select`` that rebuilds every member on every step. Here the
-    decision "may any member rebuild" (:meth:`NeighborSearch.may_rebuild`) is taken once for the
+    decision "may any member rebuild" (:meth:`NeighbourSearch.may_rebuild`) is taken once for the
     batch, outside the vmap, in an unbatched cond; only on its true branch does the vmapped jax-md
     update run, and that keeps each member's own rebuild-or-keep choice, so every member sees the
     lists it would see alone.

@@ -4,7 +4,7 @@ stops its result is checked against. :class:`awj_jax.rollout.Runner` (one run) a
 
 * :func:`chunk_without_overflow` runs a compiled chunk; when the list's overflow flag (any member's, for a
   batch) is set it grows the buffer that overflowed, sized from the chunk's start and end positions
-  (:meth:`~awj_jax.neighbors.NeighborSearch.regrown`), reallocates the lists at the start positions and reruns
+  (:meth:`~awj_jax.neighbours.NeighbourSearch.regrown`), reallocates the lists at the start positions and reruns
   the chunk from its start state, so a result is never computed with a truncated list.
 * :func:`nonfinite_stop`: the report of a chunk whose end state holds a NaN/inf (:func:`nonfinite_report`),
   with the last good (start) step and time.
@@ -34,7 +34,7 @@ def chunk_without_overflow(advance, sizes, allocate, state, nbrs, members: int |
     """One chunk from ``state`` computed with lists that did not overflow. Returns (state, nbrs, diags).
 
     advance      ``advance(state, nbrs) -> (state, nbrs, diags)``: the compiled chunk
-    sizes        the runner: its ``search`` (NeighborSearch), ``width`` and ``cell_capacity`` (lower bounds of
+    sizes        the runner: its ``search`` (NeighbourSearch), ``width`` and ``cell_capacity`` (lower bounds of
                  the list's buffers) and ``reallocations`` (a count), raised here on an overflow
     allocate     ``allocate(particles) -> nbrs``: lists at the particles' positions, at least ``sizes.width``
                  wide with cells of at least ``sizes.cell_capacity``

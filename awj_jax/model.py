@@ -16,7 +16,7 @@ import jax.numpy as jnp
 
 from awj_jax.kernels import SUPPORT, get_kernel
 from awj_jax.materials import EOS_KINDS, Material
-from awj_jax.neighbors import Domain, NeighborSearch
+from awj_jax.neighbours import Domain, NeighbourSearch
 
 
 @dataclasses.dataclass(frozen=True)
@@ -262,5 +262,5 @@ class Model:
         return SUPPORT * self.h
 
     @property
-    def search(self) -> NeighborSearch:
-        return NeighborSearch(self.domain, self.cutoff, self.skin, self.capacity_multiplier, self.parking)
+    def search(self) -> NeighbourSearch:
+        return NeighbourSearch(self.domain, self.cutoff, self.skin, self.capacity_multiplier, self.parking)

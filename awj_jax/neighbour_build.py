@@ -27,7 +27,7 @@ from the same operands (the position buffer holds position[id] bit for bit, and 
 ``square_distance``'s sum of two squares); the tests compare the lists with jax-md's.
 
 Measured (CPU, float32, least of 9 calls in one process, the two alternating from the same state): a forced
-rebuild (``NeighborSearch.rebuild``: grid positions, cell list, candidates, prune)
+rebuild (``NeighbourSearch.rebuild``: grid positions, cell list, candidates, prune)
 
     scene                        N      width  C    jax-md                         this module
     cutting (2 chunks warm)      4226   41     15   41 ms: cell list 0.9,           3.1 ms: cell list 1.0,

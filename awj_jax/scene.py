@@ -29,7 +29,7 @@ from awj_jax.lattice import block_points, block_spacing, check_lattice
 from awj_jax.material_table import MaterialTable
 from awj_jax.materials import resolve
 from awj_jax.model import Inlet, MaterialKinds, Model
-from awj_jax.neighbors import Domain
+from awj_jax.neighbours import Domain
 from awj_jax.params import InitialParams, NumericParams, Params
 from awj_jax.particle_rows import ParticleRows
 from awj_jax.physics.rigid import make_bodies

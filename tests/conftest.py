@@ -51,7 +51,7 @@ HEAVY = (
     "tests/test_rollout.py::test_sigkill_mid_chunk_and_mid_write_and_sigint_then_resume_is_bitwise",
     "tests/test_validation_grains.py::test_tc4_impact_coarse_makes_a_crater_and_rebounds",
     "tests/test_validation_grains.py::test_collision_conserves_momenta_without_interpenetration",
-    "tests/test_neighbors.py::test_overflow_is_detected_recovered_and_rerun_from_chunk_start",
+    "tests/test_neighbours.py::test_overflow_is_detected_recovered_and_rerun_from_chunk_start",
     "tests/test_solid_step.py::test_compacted_radial_return_equals_the_return_over_all_rows",
     "tests/test_solid_step.py::test_batch_members_share_one_buffer_and_keep_the_switch",
     "tests/test_solid_step.py::test_solid_box_conserves_momentum_and_energy",

@@ -1,6 +1,6 @@
 """The host's half of the stepping loops (awj_jax/host_driver.py): the one overflow-and-rerun loop that the runner
 and the batch share, the non-finite stop and the run-time guards, on stand-ins (no physics compiled here; the
-runs that drive them: tests/test_rollout.py, tests/test_neighbors.py, tests/test_batch.py)."""
+runs that drive them: tests/test_rollout.py, tests/test_neighbours.py, tests/test_batch.py)."""
 
 from types import SimpleNamespace
 

@@ -7,7 +7,7 @@ import pytest
 from awj_jax.kernels import SUPPORT, get_kernel
 from awj_jax.materials import TI6AL4V, WATER
 from awj_jax.model import Inlet, MaterialKinds, Model
-from awj_jax.neighbors import Domain
+from awj_jax.neighbours import Domain
 
 DOMAIN = Domain(box=(1.0e-3, 2.0e-3), periodic=(True, False))
 

@@ -10,10 +10,10 @@ from jax_md import partition
 from jax_md.partition import PartitionErrorCode
 
 from awj_jax import neighbour_build
-from awj_jax.neighbors import Domain, NeighborSearch
+from awj_jax.neighbours import Domain, NeighbourSearch
 
 
-def _jax_md_fns(search: NeighborSearch) -> partition.NeighborListFns:
+def _jax_md_fns(search: NeighbourSearch) -> partition.NeighborListFns:
     """jax-md's own Dense list for ``search``, the reference."""
     return partition.neighbor_list(lambda a, b, **unused: search.domain.displacement(a, b), search.grid_box,
                                    r_cutoff=search.cutoff, dr_threshold=search.skin,
@@ -22,7 +22,7 @@ def _jax_md_fns(search: NeighborSearch) -> partition.NeighborListFns:
 
 
 def _forced(nbrs, xg, width=None, cell_capacity=None):
-    """A rebuild at grid positions xg whatever the skin test says, as NeighborSearch.rebuild forces it."""
+    """A rebuild at grid positions xg whatever the skin test says, as NeighbourSearch.rebuild forces it."""
     changes = {}
     if width is not None:
         n = nbrs.idx.shape[0]
@@ -61,7 +61,7 @@ def _cloud(n, box, seed):
 
 
 def test_random_cloud_bounded_box():
-    search = NeighborSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
     xs = [_cloud(900, (1.0, 0.7), s) for s in (0, 1)]
     nb = _check(search, xs, codes=0)
     assert nb.idx.shape[1] < 9 * nb.cell_list_capacity  # allocated narrower than the candidates
@@ -73,36 +73,36 @@ def test_lattice_with_ties_at_the_cutoff():
     dx = 0.01
     g = (np.arange(40) + 0.5) * dx
     x = jnp.asarray(np.stack(np.meshgrid(g, g), -1).reshape(-1, 2), jnp.float32)
-    search = NeighborSearch(Domain(box=(0.4, 0.4)), cutoff=1.5 * dx, skin=0.5 * dx)
+    search = NeighbourSearch(Domain(box=(0.4, 0.4)), cutoff=1.5 * dx, skin=0.5 * dx)
     _check(search, [x, x + 1e-3 * dx], codes=0)
 
 
 def test_periodic_box_and_mixed_periodicity():
     for periodic in ((True, True), (True, False), (False, True)):
-        search = NeighborSearch(Domain(box=(1.0, 0.8), periodic=periodic), cutoff=0.07, skin=0.01)
+        search = NeighbourSearch(Domain(box=(1.0, 0.8), periodic=periodic), cutoff=0.07, skin=0.01)
         _check(search, [_cloud(700, (1.0, 0.8), 2), _cloud(700, (1.0, 0.8), 3)], codes=0)
 
 
 def test_float64(x64):
-    search = NeighborSearch(Domain(box=(1.0, 0.8), periodic=(True, False)), cutoff=0.07, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.8), periodic=(True, False)), cutoff=0.07, skin=0.01)
     x = jnp.asarray(np.random.default_rng(4).uniform([0, 0], (1.0, 0.8), size=(600, 2)))
     _check(search, [x, x[::-1]], codes=0)
 
 
 def test_parked_inactive_particles():
     n = 800
-    search = NeighborSearch(Domain(box=(1.0, 0.6)), cutoff=0.06, skin=0.01, parking=n)
+    search = NeighbourSearch(Domain(box=(1.0, 0.6)), cutoff=0.06, skin=0.01, parking=n)
     active = jnp.asarray(np.random.default_rng(5).uniform(size=n) > 0.3)
     _check(search, [_cloud(n, (1.0, 0.6), 6), _cloud(n, (1.0, 0.6), 7)], active=active, codes=0)
 
 
 def test_width_overflow_sets_the_same_bit_and_rows():
-    search = NeighborSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
     _check(search, [_cloud(900, (1.0, 0.7), 8)], width=5, codes=PartitionErrorCode.NEIGHBOR_LIST_OVERFLOW)
 
 
 def test_cell_overflow_sets_the_same_bit_and_rows():
-    search = NeighborSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
     x = _cloud(900, (1.0, 0.7), 9)
     nb = _check(search, [x], width=20, cell_capacity=3)  # 9 C = 27 candidates >= the width
     assert int(nb.error.code) & PartitionErrorCode.CELL_LIST_OVERFLOW
@@ -111,7 +111,7 @@ def test_cell_overflow_sets_the_same_bit_and_rows():
 def test_cells_of_more_than_32_slots_and_a_width_past_the_candidates():
     """Cells of more than 32 slots (two mask words per cell); a width past the 9 C candidates is refused alike
     (the rebuilt list is 9 C wide, the kept one as wide as asked: lax.cond's branches differ)."""
-    search = NeighborSearch(Domain(box=(1.0, 1.0), periodic=(True, True)), cutoff=0.15, skin=0.03)
+    search = NeighbourSearch(Domain(box=(1.0, 1.0), periodic=(True, True)), cutoff=0.15, skin=0.03)
     x = _cloud(450, (1.0, 1.0), 10)
     nb = _check(search, [x, _cloud(450, (1.0, 1.0), 16)], codes=0)
     c = nb.cell_list_capacity
@@ -122,7 +122,7 @@ def test_cells_of_more_than_32_slots_and_a_width_past_the_candidates():
 
 
 def test_no_rebuild_inside_the_skin_keeps_the_list():
-    search = NeighborSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.7)), cutoff=0.06, skin=0.01)
     x = _cloud(500, (1.0, 0.7), 11)
     ours, ref = search.fns.allocate(x), _jax_md_fns(search).allocate(x)
     step = jax.jit(lambda nb, x: nb.update(x))
@@ -132,7 +132,7 @@ def test_no_rebuild_inside_the_skin_keeps_the_list():
 
 
 def test_under_vmap():
-    search = NeighborSearch(Domain(box=(1.0, 0.7), periodic=(True, False)), cutoff=0.06, skin=0.01)
+    search = NeighbourSearch(Domain(box=(1.0, 0.7), periodic=(True, False)), cutoff=0.06, skin=0.01)
     xs = jnp.stack([_cloud(600, (1.0, 0.7), s) for s in (13, 14, 15)])
 
     def batch(fns):
@@ -156,7 +156,7 @@ def test_a_fresh_allocation_has_the_same_pytree_structure():
     """Two lists allocated afresh at the same capacities are the same pytree type (the cell-list functions
     they keep as a static field are one object), so a jit of a function taking the list compiles once:
     before, every allocation made a new structure and the runner's chunk compiled again."""
-    search = NeighborSearch(Domain((1.0, 1.0)), cutoff=0.1, skin=0.02)
+    search = NeighbourSearch(Domain((1.0, 1.0)), cutoff=0.1, skin=0.02)
     x = jnp.asarray(np.random.default_rng(3).uniform(0.0, 1.0, (200, 2)), jnp.float32)
     a, b = search.allocate(x), search.allocate(x)
     assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)

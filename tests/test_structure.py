@@ -136,7 +136,7 @@ LAYERS = {
     "awj_jax.material_table": PHYSICS,
     "awj_jax.params": PHYSICS,
     "awj_jax.model": PHYSICS,
-    "awj_jax.neighbors": PHYSICS,
+    "awj_jax.neighbours": PHYSICS,
     "awj_jax.neighbour_build": PHYSICS,
     "awj_jax.state": PHYSICS,
     "awj_jax.physics": PHYSICS,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from awj_jax.neighbors import minimum_image
+from awj_jax.neighbours import minimum_image
 from awj_jax.physics import pair_inputs
 from awj_jax.physics.pairs import Pairs
 

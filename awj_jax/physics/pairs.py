@@ -19,7 +19,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from awj_jax.neighbors import minimum_image
+from awj_jax.neighbours import minimum_image
 from awj_jax.pytree import pytree_dataclass
 
 

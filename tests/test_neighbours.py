@@ -4,7 +4,7 @@ import pytest
 from helpers import box, stirred
 from jax_md.partition import PartitionErrorCode
 
-from awj_jax.neighbors import Domain, NeighborSearch
+from awj_jax.neighbours import Domain, NeighbourSearch
 from awj_jax.pytree import replace
 from awj_jax.rollout import Runner
 
@@ -17,7 +17,7 @@ def _pairs_from_list(nbrs, n):
 def test_list_matches_brute_force_with_mixed_periodicity(x64):
     rng = np.random.default_rng(0)
     dom = Domain(box=(1.0, 0.6), periodic=(True, False))
-    search = NeighborSearch(dom, cutoff=0.08, skin=0.01)
+    search = NeighbourSearch(dom, cutoff=0.08, skin=0.01)
     x = jnp.asarray(rng.uniform([0, 0], [1.0, 0.6], size=(600, 2)))
     nbrs = search.allocate(x)
     d = np.asarray(dom.displacement(x[:, None, :], x[None, :, :]))
@@ -32,7 +32,7 @@ def test_list_matches_brute_force_with_mixed_periodicity(x64):
 def test_thin_plate_keeps_the_cell_list():
     """A plate only 3 particles thick must not fall back to an O(N^2) candidate list."""
     dom = Domain(box=(0.02, 3e-5), periodic=(False, False))
-    search = NeighborSearch(dom, cutoff=2.6e-5, skin=4e-6)
+    search = NeighbourSearch(dom, cutoff=2.6e-5, skin=4e-6)
     xs = np.arange(2000) * 1e-5 + 5e-6
     x = jnp.asarray(np.stack(np.meshgrid(xs, [5e-6, 1.5e-5, 2.5e-5]), -1).reshape(-1, 2), jnp.float32)
     nbrs = search.allocate(x)
@@ -43,7 +43,7 @@ def test_thin_plate_keeps_the_cell_list():
 
 def test_too_thin_periodic_axis_is_a_clear_error():
     with pytest.raises(ValueError, match="periodic axis 1"):
-        NeighborSearch(Domain(box=(1.0, 0.01), periodic=(False, True)), cutoff=0.01, skin=0.001)
+        NeighbourSearch(Domain(box=(1.0, 0.01), periodic=(False, True)), cutoff=0.01, skin=0.001)
 
 
 def _stirred_box():
@@ -77,7 +77,7 @@ def test_overflow_is_detected_recovered_and_rerun_from_chunk_start(x64):
 
 def test_inactive_particles_are_parked_alone_outside_the_domain(x64):
     dom = Domain(box=(1.0, 0.5), periodic=(True, False))
-    search = NeighborSearch(dom, cutoff=0.05, skin=0.01, parking=800)
+    search = NeighbourSearch(dom, cutoff=0.05, skin=0.01, parking=800)
     rng = np.random.default_rng(1)
     x = jnp.asarray(rng.uniform([0, 0], [1.0, 0.5], size=(800, 2)))
     active = jnp.asarray(rng.uniform(size=800) < 0.5)
@@ -113,7 +113,7 @@ def test_outflow_needs_no_reallocation(x64):
 def _uniform_cloud(n=600, seed=0):
     rng = np.random.default_rng(seed)
     dom = Domain(box=(1.0, 1.0), periodic=(False, False))
-    search = NeighborSearch(dom, cutoff=0.06, skin=0.01, capacity_multiplier=1.25)
+    search = NeighbourSearch(dom, cutoff=0.06, skin=0.01, capacity_multiplier=1.25)
     return search, jnp.asarray(rng.uniform(0.0, 1.0, size=(n, 2)))
 
 

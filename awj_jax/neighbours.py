@@ -5,7 +5,7 @@ The lists are jax-md's (its NeighborList, cell list and skin test); their build 
 
 * :class:`Domain` is the static box: lengths and which axes are periodic.
   Positions are relative to the box's lower corner.
-* :class:`NeighborSearch` allocates a Dense jax-md neighbour list outside
+* :class:`NeighbourSearch` allocates a Dense jax-md neighbour list outside
   ``jit`` and updates it inside the scan. The list carries a skin: it is
   rebuilt only when some particle has moved more than ``skin/2`` since the
   last build. ``nbrs.did_buffer_overflow`` records an overflow, which the
@@ -69,7 +69,7 @@ class Domain:
 
 
 @dataclasses.dataclass(frozen=True)
-class NeighborSearch:
+class NeighbourSearch:
     """Allocation and update of a Dense neighbour list for one domain.
 
     cutoff  interaction radius (kernel support 2h) [m]
@@ -129,7 +129,7 @@ class NeighborSearch:
 
     @property
     def fns(self) -> partition.NeighborListFns:
-        return _neighbor_fns(self)
+        return _neighbour_fns(self)
 
     def grid_positions(self, x, active=None):
         """Positions as the cell list sees them: wrapped / clipped into its box,
@@ -255,7 +255,7 @@ class NeighborSearch:
 
 
 @functools.cache
-def _neighbor_fns(search: NeighborSearch) -> partition.NeighborListFns:
+def _neighbour_fns(search: NeighbourSearch) -> partition.NeighborListFns:
     """The allocate/update pair for ``search`` (memoised per search, so the update closure is the same
     object between calls and jit caches hit): jax-md's Dense list with :mod:`awj_jax.neighbour_build`'s
     build over jax-md's cell list (the same lists, cheaper), or jax-md's own where no cell list fits."""
