@@ -20,7 +20,7 @@ start and end positions need: at jet impact it is the cell list that fills (a fu
 cell), and growing the list width with it would double the cost of every later step.
 
 Stops: after every chunk each member is checked on its own, as ``awj run`` checks a run, for a non-finite
-state and by the run-time guards (:class:`~awj_jax.host_driver.Guards`, from the scene's numerics); a member
+state and by the run-time stops (:class:`~awj_jax.host_driver.RunStops`, from the scene's numerics); a member
 that trips one is stopped (frozen at its last good state) and marked in :attr:`BatchResult.status`, and the
 others go on (:class:`BatchRunner`). The overflow-and-rerun loop is :mod:`awj_jax.host_driver`'s, the one the
 single runner uses.
@@ -45,7 +45,7 @@ import numpy as np
 from awj_jax import integrate, time_loop
 from awj_jax.abrasives.layouts import Layout, sample_layouts
 from awj_jax.config import Scene, scene_for_seed  # noqa: F401  (scene_for_seed re-exported)
-from awj_jax.host_driver import Guards, chunk_without_overflow, guard_books, nonfinite_stop
+from awj_jax.host_driver import RunStops, chunk_without_overflow, nonfinite_stop, stop_books, stops_argument
 from awj_jax.pytree import replace
 from awj_jax.scene import Built, build
 from awj_jax.scene_grains import fed_jet, grain_layout_params
@@ -221,7 +221,7 @@ class BatchResult:
     overflows: per chunk that overflowed, {"chunk", "step", "members"}; samples: what ``on_sample`` returned.
 
     status: per member, {"status", "message", "time", "step", "samples"}: "done" (message "") or the name of
-    the stop that took it out of the batch ("nonfinite", or a :class:`~awj_jax.host_driver.Guards` name:
+    the stop that took it out of the batch ("nonfinite", or a :class:`~awj_jax.host_driver.RunStops` name:
     "energy", "outflow", "inflow_missing", "inflow_missing_grains") with that stop's report; the time and step
     of its final (for a stopped member: frozen) state; how many of ``samples`` were taken before it stopped
     (the later ones, and its diagnostics after the stop, show its frozen state: not results)."""
@@ -251,7 +251,7 @@ class BatchRunner:
     """Steps a :class:`Batch` with one compiled, vmapped chunk, sharded over ``mesh`` if given.
 
     After every chunk each member is checked on its own as a single run is (:mod:`awj_jax.host_driver`): its
-    state for NaN/inf, and the run-time :class:`~awj_jax.host_driver.Guards` on its own diagnostics and books
+    state for NaN/inf, and the run-time :class:`~awj_jax.host_driver.RunStops` on its own diagnostics and books
     (its movable particle count and energy at the start). A member that trips one is stopped and marked
     (:attr:`BatchResult.status`) and the others go on: it is frozen by its own end time, set to its current
     time (the time loop leaves a member at or past its t_end as it is). The state it keeps is its last good
@@ -323,7 +323,7 @@ class BatchRunner:
 
     def _fresh_members(self) -> list[dict]:
         """Every member running, with its guard books from its particles at t = 0."""
-        return [{"status": None, "message": "", "samples": 0, "books": guard_books(member(self.batch.particles, b))}
+        return [{"status": None, "message": "", "samples": 0, "books": stop_books(member(self.batch.particles, b))}
                 for b in range(self.batch.size)]
 
     def _ends(self, state, t_end: float) -> np.ndarray:
@@ -340,7 +340,7 @@ class BatchRunner:
         """The members no stop has taken out of the batch."""
         return [b for b, m in enumerate(self.members) if m["status"] is None]
 
-    def _check(self, state, new, diags, guards: Guards, samples: int):
+    def _check(self, state, new, diags, stops: RunStops, samples: int):
         """Stop and mark each running member that this chunk (``state`` -> ``new``, diags (padded, steps)) took
         to a non-finite state or past a guard. Returns the batched state to go on from: ``new`` with the chunk's
         start state put back for the members that went non-finite."""
@@ -353,7 +353,7 @@ class BatchRunner:
             else:
                 taken = int(steps1[b]) - int(steps0[b])
                 rows = {k: v[b, :taken] for k, v in diags.items()}
-                stop = guards.check(rows, self.members[b]["books"]) if taken else None
+                stop = stops.check(rows, self.members[b]["books"]) if taken else None
             if stop is not None:
                 self.members[b].update(status=stop["guard"], message=stop["message"], samples=samples)
         if back.any():
@@ -361,7 +361,7 @@ class BatchRunner:
         return new
 
     def run(self, t_end: float, sample_times=(), on_sample=None, progress=None, nbrs=None, checkpoint=None,
-            resume=None, guards: Guards | None = None) -> BatchResult:
+            resume=None, stops: RunStops | None = None, guards: RunStops | None = None) -> BatchResult:
         """Advance every member to ``t_end``, stopping (and marking) the members that trip a guard.
 
         sample_times  times [s] at which ``on_sample(states, t)`` is called (at the first chunk end at or
@@ -374,9 +374,11 @@ class BatchRunner:
                       :attr:`members` (JSON) to store along
         resume        {"state", "nbrs", "samples", "chunk"} of such a checkpoint to go on from, and its
                       "members" (None: every member running, its energy at the start taken afresh)
-        guards        the run-time stops (default: the scene's numerics, as ``awj run`` takes them)
+        stops         the run-time stops (default: the scene's numerics, as ``awj run`` takes them;
+                      ``guards``: its deprecated name, kept for one release)
         """
-        guards = Guards.from_numerics(self.batch.scene.numerics) if guards is None else guards
+        stops = stops_argument(stops, guards)
+        stops = RunStops.from_numerics(self.batch.scene.numerics) if stops is None else stops
         size = self.batch.size
         overflows, rows = [], []
         pending = sorted(float(t) for t in sample_times)
@@ -404,7 +406,7 @@ class BatchRunner:
             jax.block_until_ready(new)
             wall += _time.perf_counter() - t0
             diags = {k: np.asarray(v) for k, v in diags.items()}
-            new = self._check(state, new, diags, guards, len(samples))
+            new = self._check(state, new, diags, stops, len(samples))
             rows.append({k: v[:size] for k, v in diags.items()})
             state = new
             chunk += 1

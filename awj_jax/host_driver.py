@@ -8,14 +8,17 @@ stops its result is checked against. :class:`awj_jax.rollout.Runner` (one run) a
   the chunk from its start state, so a result is never computed with a truncated list.
 * :func:`nonfinite_stop`: the report of a chunk whose end state holds a NaN/inf (:func:`nonfinite_report`),
   with the last good (start) step and time.
-* :class:`Guards`: the run-time stops on a chunk's diagnostics (energy growth, outflow, a starved inlet);
-  :func:`guard_books` gives one run's (one member's) book-keeping they need.
+* :class:`RunStops`: the run-time stops on a chunk's diagnostics (energy growth, outflow, a starved inlet);
+  :func:`stop_books` gives one run's (one member's) book-keeping they need. (The pre-run checks of a scene
+  are :mod:`awj_jax.guards`; ``Guards`` and ``guard_books`` are deprecated names of these two, kept for one
+  release.)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 
@@ -74,15 +77,15 @@ def nonfinite_stop(new, step0: int, time0: float) -> dict | None:
     return report
 
 
-def guard_books(particles) -> dict:
-    """What :meth:`Guards.check` needs of one run (one member) at its start: movable0 (active non-wall
+def stop_books(particles) -> dict:
+    """What :meth:`RunStops.check` needs of one run (one member) at its start: movable0 (active non-wall
     particles), walls (active wall particles) and energy0 (None: set at the first check)."""
     active, wall = np.asarray(particles.active), np.asarray(particles.wall)
     return {"movable0": int(np.sum(active & ~wall)), "walls": int(np.sum(active & wall)), "energy0": None}
 
 
 @dataclasses.dataclass(frozen=True)
-class Guards:
+class RunStops:
     """Stops for a run gone wrong, checked after every chunk (scene keys ``numerics.max_outflow_fraction``
     and ``numerics.max_energy_growth``).
 
@@ -95,14 +98,14 @@ class Guards:
     max_energy_growth: float = math.inf
 
     @classmethod
-    def from_numerics(cls, numerics) -> Guards:
-        """The guards a scene's ``numerics`` table sets (what ``awj run`` and a batch apply)."""
+    def from_numerics(cls, numerics) -> RunStops:
+        """The stops a scene's ``numerics`` table sets (what ``awj run`` and a batch apply)."""
         return cls(numerics.max_outflow_fraction, numerics.max_energy_growth)
 
     def check(self, rows: dict[str, np.ndarray], loop: dict) -> dict | None:
         """None, or a report with a ``guard`` name and a ``message``, for one chunk's diagnostics ``rows``;
         ``loop`` carries movable0 (the movable particle count at the start), walls and energy0 (set here at the
-        first call): :func:`guard_books`."""
+        first call): :func:`stop_books`."""
         energy = total_energy(rows)
         if energy is not None and len(energy):
             if loop.get("energy0") is None:
@@ -148,3 +151,33 @@ def total_energy(rows: dict[str, np.ndarray]) -> np.ndarray | None:
         if k in rows:
             e = e - np.asarray(rows[k], np.float64)
     return e
+
+
+def stops_argument(stops, guards):
+    """The ``stops`` argument of a run, or the deprecated keyword ``guards`` (a DeprecationWarning) where that
+    is given instead; a TypeError for both."""
+    if guards is None:
+        return stops
+    warnings.warn("the keyword guards= is deprecated: use stops= (awj_jax.host_driver.RunStops)",
+                  DeprecationWarning, stacklevel=3)
+    if stops is not None:
+        raise TypeError("give stops= or the deprecated guards=, not both")
+    return guards
+
+
+DEPRECATED = {"Guards": "RunStops", "guard_books": "stop_books"}  # old name -> new, kept for one release
+
+
+def deprecated_name(module: str, name: str, namespace: dict):
+    """The object of a deprecated name of :data:`DEPRECATED` (a module ``__getattr__``), with a
+    DeprecationWarning naming the new one; AttributeError for any other name."""
+    if name in DEPRECATED:
+        new = DEPRECATED[name]
+        warnings.warn(f"{module}.{name} is deprecated: use {module}.{new} (the run-time stops; awj_jax.guards "
+                      "holds the pre-run checks)", DeprecationWarning, stacklevel=3)
+        return namespace[new]
+    raise AttributeError(f"module {module!r} has no attribute {name!r}")
+
+
+def __getattr__(name: str):
+    return deprecated_name(__name__, name, globals())

@@ -10,7 +10,7 @@ Between chunks the host
   runs too);
 * checks every active particle for NaN/inf and stops with a report (step,
   particle ids, fields) after writing the last good snapshot, and stops with a
-  report when a :class:`~awj_jax.host_driver.Guards` stop trips (energy growth,
+  report when a :class:`~awj_jax.host_driver.RunStops` stop trips (energy growth,
   outflow, a starved inlet);
 * writes snapshots and diagnostics, reorders particles by cell for memory
   locality, and advances a progress bar.
@@ -31,10 +31,12 @@ from awj_jax import checkpoint as ckpt
 from awj_jax import integrate, time_loop
 from awj_jax.errors import SimulationError  # noqa: F401  (re-exported)
 from awj_jax.host_driver import (
-    Guards,
+    RunStops,
     chunk_without_overflow,
-    guard_books,
+    deprecated_name,
     nonfinite_stop,
+    stop_books,
+    stops_argument,
     total_energy,  # noqa: F401  (re-exported)
 )
 from awj_jax.snapshot import snapshot_fields
@@ -116,20 +118,22 @@ class Runner:
 
     def run(self, state, nbrs, t_end: float, max_steps: int | None = None, writer=None,
             snapshots: int = 0, origin=(0.0, 0.0), progress: bool = False, checkpoint_every: int = 0,
-            resume: dict | None = None, guards: Guards | None = None) -> RunResult:
+            resume: dict | None = None, stops: RunStops | None = None, guards: RunStops | None = None
+            ) -> RunResult:
         """Advance to ``t_end`` (or ``max_steps``) with checks and output.
 
         checkpoint_every  with a writer: checkpoint every k chunks (0: at each chunk that wrote a snapshot)
         resume            the loop counters of a checkpoint (:meth:`restore`), with ``state``/``nbrs`` from it
-        guards            stop with a report when too much leaves the box or the energy grows (:class:`Guards`)
+        stops             stop with a report when too much leaves the box or the energy grows (:class:`RunStops`;
+                          ``guards``: its deprecated name, kept for one release)
         """
         n = int(state.particles.n)
-        guards = guards or Guards()
+        stops = stops_argument(stops, guards) or RunStops()
         diag_rows: list[dict] = []
         snap_times = [t_end * k / snapshots for k in range(1, snapshots + 1)] if snapshots else []
         if resume is None:
             loop = {"chunks": 0, "next_snap": 0, "written": [], "start_steps": int(state.step), "failures": [],
-                    **guard_books(state.particles)}
+                    **stop_books(state.particles)}
         else:
             loop = dict(resume)
         failures = loop["failures"]
@@ -176,7 +180,7 @@ class Runner:
             state = new
             loop["chunks"] += 1
             if taken:
-                guard = guards.check(diag_rows[-1], loop)
+                guard = stops.check(diag_rows[-1], loop)
                 if guard is not None:
                     stop(guard["message"], guard, state)
             crossed = loop["next_snap"]
@@ -277,3 +281,7 @@ class _Progress:
 
 def _progress(total, enabled):
     return _Progress(total) if enabled else None
+
+
+def __getattr__(name: str):  # Guards: the deprecated name of RunStops, re-exported here before
+    return deprecated_name(__name__, name, {"RunStops": RunStops, "stop_books": stop_books})

@@ -16,7 +16,7 @@ from awj_jax import __version__
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.io import RunWriter, checkpoint_path
 from awj_jax.material_record import scene_record
-from awj_jax.rollout import Guards, Runner, RunResult
+from awj_jax.rollout import Runner, RunResult, RunStops
 from awj_jax.scene import Built, build, material_names
 from awj_jax.schema import ConfigError
 
@@ -50,7 +50,7 @@ class Prepared:
         return self.runner.run(state, nbrs, t.t_end, max_steps=t.max_steps, writer=writer,
                                snapshots=t.snapshots if writer is not None else 0,
                                origin=self.built.origin, progress=progress, checkpoint_every=t.checkpoint_chunks,
-                               resume=resume, guards=Guards.from_numerics(n))
+                               resume=resume, stops=RunStops.from_numerics(n))
 
 
 def prepare(scene: Scene) -> Prepared:

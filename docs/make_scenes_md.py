@@ -44,7 +44,7 @@ The sections of a scene:
   `awj run --strict` any block that is not a whole number of dx is an error.
 * `[time]`: end time, Courant number, snapshots, chunk size and checkpoints.
 * `[numerics]`: artificial viscosity and stress, viscosity, gravity, density diffusion, shifting,
-  contact, damage band, the solid formulation, neighbour-list settings and the run guards.
+  contact, damage band, the solid formulation, neighbour-list settings and the run-time stops.
 * `[[blocks]]`: rectangles or annuli of particles with a `role`: `fluid`, `solid`, `wall` (fixed
   Adami wall) or `clamp` (solid particles held in place).
 * `[[grains]]`: rigid abrasive grains (triangles, squares, convex polygons) laid out in a named

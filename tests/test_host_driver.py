@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from awj_jax.host_driver import Guards, chunk_without_overflow, guard_books, nonfinite_stop
+from awj_jax.host_driver import RunStops, chunk_without_overflow, nonfinite_stop, stop_books, stops_argument
 
 
 def _parts(x, active):
@@ -107,12 +107,12 @@ def test_nonfinite_stop_names_the_particles_and_the_last_good_step():
                                  "particle ids by field: {'e': [11]}")
 
 
-def test_guard_books_and_the_guards_of_a_scene():
+def test_stop_books_and_the_run_stops_of_a_scene():
     parts = SimpleNamespace(active=np.array([True, True, True, False]), wall=np.array([False, True, False, False]))
-    assert guard_books(parts) == {"movable0": 2, "walls": 1, "energy0": None}
+    assert stop_books(parts) == {"movable0": 2, "walls": 1, "energy0": None}
     numerics = SimpleNamespace(max_outflow_fraction=0.25, max_energy_growth=0.1)
-    g = Guards.from_numerics(numerics)
-    assert g == Guards(0.25, 0.1)
+    g = RunStops.from_numerics(numerics)
+    assert g == RunStops(0.25, 0.1)
     books = {"movable0": 8, "walls": 0, "energy0": None}
     rows = {"time": np.array([1.0, 2.0]), "kinetic": np.array([1.0, 1.05]), "internal": np.zeros(2),
             "n_active": np.array([8, 7])}
@@ -121,3 +121,22 @@ def test_guard_books_and_the_guards_of_a_scene():
     assert hot["guard"] == "energy" and "numerics.max_energy_growth = 0.1" in hot["message"]
     gone = g.check(rows | {"n_active": np.array([8, 5])}, books)  # 3 of 8 left: more than a quarter
     assert gone["guard"] == "outflow" and gone["left"] == 3
+
+
+def test_the_old_names_of_the_run_stops_warn_and_are_the_new_ones():
+    """Guards and guard_books (host_driver, and Guards re-exported by rollout) are RunStops and stop_books,
+    with a DeprecationWarning, for one release; so is the keyword guards= of a run."""
+    import awj_jax.host_driver as hd
+    import awj_jax.rollout as rollout
+
+    for module, old, new in ((hd, "Guards", RunStops), (hd, "guard_books", stop_books), (rollout, "Guards", RunStops)):
+        with pytest.warns(DeprecationWarning, match=f"{old} is deprecated"):
+            assert getattr(module, old) is new
+    with pytest.raises(AttributeError):
+        hd.Stops  # noqa: B018
+    stops = RunStops(0.5)
+    assert stops_argument(stops, None) is stops
+    with pytest.warns(DeprecationWarning, match="guards= is deprecated"):
+        assert stops_argument(None, stops) is stops
+    with pytest.raises(TypeError), pytest.warns(DeprecationWarning):
+        stops_argument(stops, stops)
