@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -43,11 +44,11 @@ class DomainSpec:
     periodic_y: bool = spec(False, doc="periodic along y")
     geometry: Literal["plane-strain", "axisymmetric"] = spec(
         "plane-strain", doc="2D plane strain, or axisymmetric r-z (x = r, y = z, axis at x = lower[0] = 0)")
-    symmetry_x: bool | None = spec(None, doc="mirror (symmetry) plane at x = lower[0]; default: on for "
-                                   "axisymmetric (the axis), off otherwise")
-    symmetry_y: bool = spec(False, doc="mirror (symmetry) plane at y = lower[1], e.g. a frictionless rigid "
-                            "anvil")
-    anvil_y: bool = spec(False, doc="the symmetry_y plane is a one-sided anvil: across it a solid carries its "
+    mirror_x: bool | None = spec(None, doc="mirror (symmetry) plane at x = lower[0]; default: on for "
+                                 "axisymmetric (the axis), off otherwise (was symmetry_x)")
+    mirror_y: bool = spec(False, doc="mirror (symmetry) plane at y = lower[1], e.g. a frictionless rigid "
+                          "anvil (was symmetry_y)")
+    anvil_y: bool = spec(False, doc="the mirror_y plane is a one-sided anvil: across it a solid carries its "
                          "stress less the tensile principal part (it pushes, never pulls), and no artificial "
                          "stress; off: a true symmetry plane that holds tension")
 
@@ -60,21 +61,22 @@ class DomainSpec:
             if self.lower[0] != 0.0:
                 raise ConfigError(f"domain.lower[0] = {self.lower[0]} must be 0 for geometry = 'axisymmetric' "
                                   "(x is the radius; the axis is at x = 0)")
-            if self.symmetry_x is False:
-                raise ConfigError("domain.symmetry_x = false is not allowed for geometry = 'axisymmetric': "
-                                  "the axis is a symmetry plane")
+            if self.mirror_x is False:
+                raise ConfigError("domain.mirror_x = false is not allowed for geometry = 'axisymmetric': "
+                                  "the axis is a mirror plane")
             if self.periodic_x:
                 raise ConfigError("domain.periodic_x = true is not allowed for geometry = 'axisymmetric'")
-        if self.mirror_x and self.periodic_x:
-            raise ConfigError("domain.symmetry_x and domain.periodic_x exclude each other")
-        if self.symmetry_y and self.periodic_y:
-            raise ConfigError("domain.symmetry_y and domain.periodic_y exclude each other")
-        if self.anvil_y and not self.symmetry_y:
-            raise ConfigError("domain.anvil_y = true needs domain.symmetry_y = true (the anvil is that plane)")
+        if self.mirror_planes[0] and self.periodic_x:
+            raise ConfigError("domain.mirror_x and domain.periodic_x exclude each other")
+        if self.mirror_y and self.periodic_y:
+            raise ConfigError("domain.mirror_y and domain.periodic_y exclude each other")
+        if self.anvil_y and not self.mirror_y:
+            raise ConfigError("domain.anvil_y = true needs domain.mirror_y = true (the anvil is that plane)")
 
     @property
-    def mirror_x(self) -> bool:
-        return self.geometry == "axisymmetric" if self.symmetry_x is None else bool(self.symmetry_x)
+    def mirror_planes(self) -> tuple[bool, bool]:
+        """(plane x = lower[0] on, plane y = lower[1] on): mirror_x resolved (None: on for axisymmetric)."""
+        return (self.geometry == "axisymmetric" if self.mirror_x is None else bool(self.mirror_x), self.mirror_y)
 
     @property
     def size(self) -> tuple[float, float]:
@@ -365,9 +367,8 @@ class Scene:
                 jet = self.blocks[names.index(g.jet)]
                 if jet.shape != "rectangle" or jet.role != "fluid":
                     raise ConfigError(f"grains[{i}].jet = {g.jet!r} must name a rectangular fluid block")
-        if self.grains and (self.domain.geometry == "axisymmetric" or self.domain.mirror_x
-                            or self.domain.symmetry_y):
-            raise ConfigError("grains need geometry = 'plane-strain' without symmetry planes (a grain's mirror "
+        if self.grains and (self.domain.geometry == "axisymmetric" or any(self.domain.mirror_planes)):
+            raise ConfigError("grains need geometry = 'plane-strain' without mirror planes (a grain's mirror "
                               "image would be a body of its own)")
         if self.numerics.solid_formulation == TOTAL_LAGRANGIAN:
             check_total_lagrangian(self)
@@ -441,8 +442,43 @@ def parse_scene(text: str, overrides: list[str] | tuple[str, ...] = ()) -> Scene
         data = tomllib.loads(text)
     except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
         raise ConfigError(f"scene TOML does not parse: {exc}") from None
-    data = apply_overrides(data, list(overrides))
+    data = apply_overrides(renamed_keys(data), [renamed_override(o) for o in overrides])
     return load(Scene, data)
+
+
+# Scene keys under their old names, readable for one release: (table, old key) -> new key.
+RENAMED_KEYS = {("domain", "symmetry_x"): "mirror_x", ("domain", "symmetry_y"): "mirror_y"}
+
+
+def _deprecated_key(table: str, old: str, new: str) -> None:
+    warnings.warn(f"scene key {table}.{old} is deprecated: write {table}.{new} (the same setting)",
+                  DeprecationWarning, stacklevel=4)
+
+
+def renamed_keys(data: dict) -> dict:
+    """``data`` (a scene's parsed TOML) with the keys of :data:`RENAMED_KEYS` under their new names, a
+    DeprecationWarning for each old one; a one-line ConfigError where a table holds both names of a key."""
+    out = dict(data)
+    for (table, old), new in RENAMED_KEYS.items():
+        t = out.get(table)
+        if isinstance(t, dict) and old in t:
+            if new in t:
+                raise ConfigError(f"{table}.{old} and {table}.{new} are one setting ({old} is its old name): "
+                                  f"give {table}.{new} only")
+            _deprecated_key(table, old, new)
+            out[table] = {(new if k == old else k): v for k, v in t.items()}
+    return out
+
+
+def renamed_override(text: str) -> str:
+    """A ``--set KEY=VALUE`` override with an old key of :data:`RENAMED_KEYS` under its new name (a
+    DeprecationWarning); any other override unchanged."""
+    key, sep, value = str(text).partition("=")
+    for (table, old), new in RENAMED_KEYS.items():
+        if sep and key.strip() == f"{table}.{old}":
+            _deprecated_key(table, old, new)
+            return f"{table}.{new}={value}"
+    return text
 
 
 def load_scene(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> tuple[Scene, str]:

@@ -152,8 +152,9 @@ class Model:
     solid_force_correction  Bonet & Lok (1999) corrected kernel gradient in the solid-solid stress force (and
                    the velocity gradient) of one material; its moments come from a pre-pass
     axisymmetric   r-z geometry (x = r, y = z; axis at x = 0)
-    mirror_x, mirror_y  symmetry (mirror) planes at x = 0 / y = 0 of the state coordinates
-    tension_free_mirror_y  the y = 0 plane is a one-sided anvil: the solid stress across it is tension-free
+    mirror_x, mirror_y  mirror (symmetry) planes at x = 0 / y = 0 of the state coordinates (scene keys
+                   domain.mirror_x, domain.mirror_y)
+    anvil_y        the mirror_y plane is a one-sided anvil: the solid stress across it is tension-free
                    (physics/pair_terms.py; scene key domain.anvil_y)
     clamps         the scene has clamped particles
     rigid          the scene has rigid bodies (abrasive grains): compiles the body dynamics and the
@@ -203,7 +204,7 @@ class Model:
     axisymmetric: bool = False
     mirror_x: bool = False
     mirror_y: bool = False
-    tension_free_mirror_y: bool = False
+    anvil_y: bool = False
     clamps: bool = False
     rigid: bool = False
     contact: bool = False

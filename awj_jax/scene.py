@@ -118,9 +118,9 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         gradient_correction=n.gradient_correction,
         solid_force_correction=n.solid_force_correction,
         axisymmetric=scene.domain.geometry == "axisymmetric",
-        mirror_x=scene.domain.mirror_x,
-        mirror_y=scene.domain.symmetry_y,
-        tension_free_mirror_y=scene.domain.anvil_y,
+        mirror_x=scene.domain.mirror_planes[0],
+        mirror_y=scene.domain.mirror_y,
+        anvil_y=scene.domain.anvil_y,
         clamps=has_clamps,
         rigid=bool(scene.grains),
         contact=contact,
@@ -355,8 +355,8 @@ def _check_scene_physics(scene, kinds):
         raise ConfigError("numerics.viscosity = true is not available for geometry = 'axisymmetric'")
     if axi and n.density == "summation":
         raise ConfigError("numerics.density = 'summation' is not available for geometry = 'axisymmetric'")
-    if (scene.domain.mirror_x or scene.domain.symmetry_y) and n.density == "summation":
-        raise ConfigError("numerics.density = 'summation' is not available with symmetry planes")
+    if any(scene.domain.mirror_planes) and n.density == "summation":
+        raise ConfigError("numerics.density = 'summation' is not available with mirror planes")
     if kinds.has_solids and n.shifting > 0.0:
         raise ConfigError(f"numerics.shifting = {n.shifting} is for enclosed fluid flows; it must be 0 in "
                           "scenes with solids (it would move material points relative to their stress)")

@@ -26,15 +26,15 @@ TOTAL_LAGRANGIAN = "total-lagrangian"
 def check_total_lagrangian(scene: Scene) -> None:
     """Raise ConfigError unless ``scene`` can run with numerics.solid_formulation = 'total-lagrangian':
     elastic solids with the linear EOS (no background pressure) in solid or clamp blocks only, plane
-    strain, no periodic axes, symmetry planes or grains (the formulation has no fluid, walls or contact)."""
+    strain, no periodic axes, mirror planes or grains (the formulation has no fluid, walls or contact)."""
     what = "numerics.solid_formulation = 'total-lagrangian'"
     if scene.grains:
         raise ConfigError(f"{what} is for elastic solids alone: the scene has grains (no contact in it)")
     if scene.domain.geometry != "plane-strain":
         raise ConfigError(f"{what} needs domain.geometry = 'plane-strain' (got {scene.domain.geometry!r})")
-    if scene.domain.periodic_x or scene.domain.periodic_y or scene.domain.mirror_x or scene.domain.symmetry_y:
-        raise ConfigError(f"{what} does not support periodic axes or symmetry planes (domain.periodic_x/y, "
-                          "domain.symmetry_x/y)")
+    if scene.domain.periodic_x or scene.domain.periodic_y or any(scene.domain.mirror_planes):
+        raise ConfigError(f"{what} does not support periodic axes or mirror planes (domain.periodic_x/y, "
+                          "domain.mirror_x/y)")
     for i, b in enumerate(scene.blocks):
         label = f"blocks[{i}] ({b.name or b.material})"
         if b.role not in ("solid", "clamp"):
@@ -69,7 +69,7 @@ def check_inflow(scene: Scene) -> None:
     """ConfigError unless ``scene.inflow`` describes an inlet this code can feed (JAX-free, at load time).
 
     The jet must be a rectangular fluid block moving along -y that reaches the domain's upper edge, in a
-    plane-strain box without symmetry planes or a periodic y axis; its band must lie inside it and touch no
+    plane-strain box without mirror planes or a periodic y axis; its band must lie inside it and touch no
     solid, clamp or wall block nor an explicit grain; grains laid out in it need layout = 'random' with a
     concentration (they arrive at that rate), one group at most.
     """
@@ -84,8 +84,8 @@ def check_inflow(scene: Scene) -> None:
         raise ConfigError(f"{what} must name a rectangular fluid block (blocks[{i_jet}] is a {jet.shape} with role = "
                           f"{jet.role!r})")
     d = scene.domain
-    if d.geometry != "plane-strain" or d.mirror_x or d.symmetry_y or d.periodic_y:
-        raise ConfigError("inflow needs domain.geometry = 'plane-strain' without symmetry planes or periodic_y (the "
+    if d.geometry != "plane-strain" or any(d.mirror_planes) or d.periodic_y:
+        raise ConfigError("inflow needs domain.geometry = 'plane-strain' without mirror planes or periodic_y (the "
                           "inlet is the domain's upper edge)")
     vx, vy = jet.velocity
     if vx != 0.0 or not vy < 0.0:

@@ -9,7 +9,7 @@ run's memory and compile caches out of the next one's timing.
 * :func:`fem_bar`: the same bar in the axisymmetric finite elements (:mod:`awj_jax.fem`),
   same material, ``nr`` elements across the radius, measured by ``awj_jax.fem.measure``.
 * :func:`throughput`: the plane-strain copper bar section (D0 x L0 = 7.62 x 25.4 mm) at 146 m/s onto a
-  rigid frictionless anvil (``domain.symmetry_y``), full width (no mirror line, as the LAMMPS block),
+  rigid frictionless anvil (``domain.mirror_y``), full width (no mirror line, as the LAMMPS block),
   about ``target`` particles; compile and one warm-up chunk, then ``steps`` timed steps
   (``timing.warm_then_time``: neighbour updates and rebuilds included, compilation excluded).
 
@@ -150,7 +150,7 @@ description = "plane-strain copper bar section at {VELOCITY} m/s on a rigid fric
 lower = [0.0, 0.0]
 upper = [{3.0 * BAR_W!r}, {1.1 * BAR_H!r}]
 geometry = "plane-strain"
-symmetry_y = true
+mirror_y = true
 [discretisation]
 dx = {dx!r}
 h_factor = {h_factor!r}

@@ -2,10 +2,10 @@
 
 **Throughput** (``--only throughput``): a Ti-6Al-4V block (library material
 ``ti6al4v``: Johnson-Cook strength, JC damage and failure, Mie-Grueneisen EOS,
-role = "solid") hits a rigid frictionless anvil (``domain.symmetry_y``) at
+role = "solid") hits a rigid frictionless anvil (``domain.mirror_y``) at
 ``VELOCITY`` m/s, so that a ~4.5 GPa impact stress (rho0 C0 V, far above the
 1.06 GPa yield stress A) makes plasticity active from the first steps. The
-block is ``BLOCK_W`` x ``BLOCK_H`` with a mirror plane at x = 0 (symmetry_x):
+block is ``BLOCK_W`` x ``BLOCK_H`` with a mirror plane at x = 0 (mirror_x):
 
 * ``plane-strain``: half of a 2 W wide slab, per unit depth;
 * ``axisymmetric``: a cylinder of radius W in r-z (x = r, lower x = 0, the
@@ -108,8 +108,8 @@ description = "{MATERIAL} block at {VELOCITY} m/s on a rigid frictionless anvil 
 lower = [0.0, 0.0]
 upper = [{3.0 * BLOCK_W!r}, {1.2 * BLOCK_H!r}]
 geometry = "{geometry}"
-symmetry_x = true
-symmetry_y = true
+mirror_x = true
+mirror_y = true
 [discretisation]
 dx = {dx!r}
 precision = "{precision}"
@@ -171,7 +171,7 @@ def run_throughput(args) -> dict:
     return {"machine": machine_info(), "note": args.note, "load_average_before": load0,
             "load_average_after": load_average(),
             "scene": {"material": MATERIAL, "impact_velocity_m_s": VELOCITY, "block_m": [BLOCK_W, BLOCK_H],
-                      "symmetry_x": True, "symmetry_y": True},
+                      "mirror_x": True, "mirror_y": True},
             "points": points}
 
 

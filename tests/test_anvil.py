@@ -44,10 +44,10 @@ def _dv(built, syy):
 def test_the_anvil_does_not_pull_a_block_in_tension(x64, geometry):
     """Symmetry plane: the block in tension is pulled down (net force < 0, the order of sigma_yy times the
     contact area); anvil: the plane adds nothing, the accelerations are those of the block without any plane."""
-    sym = _block(geometry, "symmetry_y = true\n")
-    anvil = _block(geometry, "symmetry_y = true\nanvil_y = true\n")
+    sym = _block(geometry, "mirror_y = true\n")
+    anvil = _block(geometry, "mirror_y = true\nanvil_y = true\n")
     free = _block(geometry, "")
-    assert anvil.model.tension_free_mirror_y and not sym.model.tension_free_mirror_y
+    assert anvil.model.anvil_y and not sym.model.anvil_y
     _, f_sym = _dv(sym, S_YY)
     dv_anvil, f_anvil = _dv(anvil, S_YY)
     dv_free, f_free = _dv(free, S_YY)
@@ -60,14 +60,14 @@ def test_the_anvil_does_not_pull_a_block_in_tension(x64, geometry):
 @pytest.mark.parametrize("geometry", sorted(GEOMETRIES))
 def test_in_compression_the_anvil_is_the_symmetry_plane(x64, geometry):
     """Every principal stress <= 0: no tensile part, so the anvil pushes exactly as the symmetry plane."""
-    dv_sym, f_sym = _dv(_block(geometry, "symmetry_y = true\n"), -S_YY)
-    dv_anvil, f_anvil = _dv(_block(geometry, "symmetry_y = true\nanvil_y = true\n"), -S_YY)
+    dv_sym, f_sym = _dv(_block(geometry, "mirror_y = true\n"), -S_YY)
+    dv_anvil, f_anvil = _dv(_block(geometry, "mirror_y = true\nanvil_y = true\n"), -S_YY)
     area = 10 * DX if geometry == "plane-strain" else 0.5 * (10 * DX) ** 2
     assert f_sym > 0.3 * S_YY * area
     np.testing.assert_allclose(dv_anvil, dv_sym, rtol=0, atol=1e-12 * np.abs(dv_sym).max())
     assert f_anvil == pytest.approx(f_sym, rel=1e-12)
 
 
-def test_anvil_y_needs_the_symmetry_plane():
+def test_anvil_y_needs_the_mirror_plane():
     with pytest.raises(ConfigError, match="anvil_y"):
         _block("plane-strain", "anvil_y = true\n")

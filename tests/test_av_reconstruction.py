@@ -38,7 +38,7 @@ def _block(switch, mirrors=False):
     """A free N x N water block (with mirrors: against the planes x = 0 and y = 0), no pressure."""
     lo = (0.0, 0.0) if mirrors else (4 * DX, 4 * DX)
     hi = (lo[0] + N * DX, lo[1] + N * DX)
-    domain = "symmetry_x = true\nsymmetry_y = true" if mirrors else ""
+    domain = "mirror_x = true\nmirror_y = true" if mirrors else ""
     text = one_block_toml("water", lo, hi, role="fluid", lower=(0.0, 0.0), upper=(hi[0] + 4 * DX, hi[1] + 4 * DX),
                           dx=DX, precision="float64", domain=domain, numerics=f'av_switch = "{switch}"')
     return prepare(parse_scene(text))

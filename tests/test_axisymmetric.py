@@ -78,9 +78,9 @@ def test_uniform_pressure_equilibrium_and_the_known_axis_imbalance(x64):
 
 
 def test_anvil_mirror_is_a_frictionless_rigid_wall(x64):
-    """With symmetry_y a bar moving down at uniform speed sees the anvil: the bottom rows decelerate,
+    """With mirror_y a bar moving down at uniform speed sees the anvil: the bottom rows decelerate,
     and a tangential velocity feels no friction from the mirror."""
-    b = _axi(extra_domain="symmetry_y = true")
+    b = _axi(extra_domain="mirror_y = true")
     x = np.asarray(b.particles.x)
     n = b.particles.n
     r, _ = _rates(b, v=np.tile([0.0, -50.0], (n, 1)))
@@ -90,7 +90,7 @@ def test_anvil_mirror_is_a_frictionless_rigid_wall(x64):
     assert np.abs(np.asarray(r.dv)[top]).max() < 1e-6 * np.abs(np.asarray(r.dv)[bottom, 1]).max()
     # a plane-strain block sliding along an anvil mirror: no tangential force from the mirror
     text = one_block_toml("copper-ofhc", (0.0, 0.0), (30 * DX, 10 * DX), name="slide", lower=(0.0, 0.0),
-                          upper=(30 * DX, 20 * DX), dx=DX, periodic_x=True, domain="symmetry_y = true",
+                          upper=(30 * DX, 20 * DX), dx=DX, periodic_x=True, domain="mirror_y = true",
                           precision="float64", t_end=1e-6)
     bs = build(parse_scene(text))
     r, _ = _rates(bs, v=np.tile([20.0, 0.0], (bs.particles.n, 1)))
@@ -102,7 +102,7 @@ def test_a_particle_crossing_a_symmetry_plane_is_reflected_not_lost(x64):
     position and normal velocity mirrored, S_xy sign changed, still active (it used to leave the box)."""
     from awj_jax import integrate
 
-    b = _axi(extra_domain="symmetry_y = true")
+    b = _axi(extra_domain="mirror_y = true")
     model, parts = b.model, b.particles
     x = np.asarray(parts.x)
     low = int(np.argmin(x[:, 1] + 1e-3 * x[:, 0]))  # bottom row, nearest the axis
@@ -137,8 +137,8 @@ def test_a_particle_crossing_a_symmetry_plane_is_reflected_not_lost(x64):
 
 @pytest.mark.parametrize("domain, msg", [
     ('lower = [1.0e-3, 0.0]\nupper = [0.03, 0.03]\ngeometry = "axisymmetric"', "must be 0"),
-    ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\ngeometry = "axisymmetric"\nsymmetry_x = false', "symmetry_x"),
-    ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\nperiodic_y = true\nsymmetry_y = true', "exclude"),
+    ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\ngeometry = "axisymmetric"\nmirror_x = false', "mirror_x"),
+    ('lower = [0.0, 0.0]\nupper = [0.03, 0.03]\nperiodic_y = true\nmirror_y = true', "exclude"),
 ])
 def test_geometry_errors_name_the_field(domain, msg):
     text = one_block_toml("copper-ofhc", (1.0e-3, 0.0), (0.01, 0.01), name="bad", lower=None, upper=None,

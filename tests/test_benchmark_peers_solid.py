@@ -166,7 +166,7 @@ def test_no_softening_override_puts_copper_without_heating_in_the_scene():
     s = parse_scene(text)
     (bar,) = s.blocks
     cells = ((bar.upper[0] - bar.lower[0]) / dx) * ((bar.upper[1] - bar.lower[1]) / dx)
-    assert cells == pytest.approx(5000, rel=1e-9) and s.domain.symmetry_y and not s.domain.symmetry_x
+    assert cells == pytest.approx(5000, rel=1e-9) and s.domain.mirror_y and not s.domain.mirror_x
 
 
 def test_an_only_run_keeps_the_other_part(tmp_path):

@@ -24,7 +24,7 @@ def _block(form, mirrors=False):
     """A free N x N Ti-6Al-4V block at rest (with mirrors: against the planes x = 0 and y = 0)."""
     lo = (0.0, 0.0) if mirrors else (4 * DX, 4 * DX)
     hi = (lo[0] + N * DX, lo[1] + N * DX)
-    domain = "symmetry_x = true\nsymmetry_y = true" if mirrors else ""
+    domain = "mirror_x = true\nmirror_y = true" if mirrors else ""
     numerics = f'density_diffusion = 0.1\ndensity_diffusion_form = "{form}"\nartificial_stress = 0.0'
     text = one_block_toml("ti6al4v", lo, hi, lower=(0.0, 0.0), upper=(hi[0] + 4 * DX, hi[1] + 4 * DX), dx=DX,
                           precision="float64", domain=domain, numerics=numerics)

@@ -94,8 +94,8 @@ def test_impossible_placements_are_errors(body, words):
 
 
 def test_grains_refuse_symmetry_planes():
-    text = grains('size = 1e-4\ncentres = [[0.0, 1.0e-3]]\nangles = [0.0]\n', domain="symmetry_y = true")
-    with pytest.raises(ConfigError, match="symmetry planes"):
+    text = grains('size = 1e-4\ncentres = [[0.0, 1.0e-3]]\nangles = [0.0]\n', domain="mirror_y = true")
+    with pytest.raises(ConfigError, match="mirror planes"):
         parse_scene(text)
 
 

@@ -14,10 +14,10 @@ DX = 1.0e-3
 
 
 def _corner():
-    """A 12 x 10 block against both planes (plane strain, symmetry_x and symmetry_y), its model and list."""
+    """A 12 x 10 block against both planes (plane strain, mirror_x and mirror_y), its model and list."""
     b = build(parse_scene(one_block_toml("copper-ofhc", (0.0, 0.0), (12 * DX, 10 * DX), name="corner",
                                          lower=(0.0, 0.0), upper=(20 * DX, 16 * DX), dx=DX, precision="float64",
-                                         t_end=1e-6, domain="symmetry_x = true\nsymmetry_y = true")))
+                                         t_end=1e-6, domain="mirror_x = true\nmirror_y = true")))
     model, p = b.model, b.particles
     return model, p, model.search.allocate(p.x).idx
 

@@ -26,5 +26,5 @@ def test_the_total_lagrangian_check_refuses_grains_and_symmetry_planes():
     check_total_lagrangian(load_scene("oscillating-plate")[0])
     with pytest.raises(ConfigError, match="total-lagrangian.*the scene has grains"):
         check_total_lagrangian(load_scene("paper-random")[0])
-    with pytest.raises(ConfigError, match="total-lagrangian' does not support periodic axes or symmetry planes"):
+    with pytest.raises(ConfigError, match="total-lagrangian' does not support periodic axes or mirror planes"):
         check_total_lagrangian(load_scene("water-on-tc4")[0])

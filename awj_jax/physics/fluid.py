@@ -176,7 +176,7 @@ def _inputs(model, params, parts, v_visc, keep=None, fluid=None) -> PairInputs:
         As = S[:, :3] / (eta * parts.rho)[:, None]
         solids = {"S": S, "As": As}
         solid = model.kinds.is_solid(parts.mat)
-        tension_free = model.interfaces or model.tension_free_mirror_y
+        tension_free = model.interfaces or model.anvil_y
         if tension_free or model.artificial_stress:
             tension = solid_lib.tensile_part(parts.p, S, parts.rho, solid)  # computed once for both uses
         if tension_free:

@@ -1,4 +1,4 @@
-"""Symmetry planes: ghost images of the real particles across x = 0 and/or y = 0 (docs/physics.md, symmetry planes).
+"""Mirror planes: ghost images of the real particles across x = 0 and/or y = 0 (docs/physics.md, mirror planes).
 
 A mirror plane at x = 0 (the axis in r-z) and/or y = 0 of the state coordinates acts through ghost images
 of the real particles: the ghost of j is at x'_j = (sx x_j, sy y_j) for the reflection signs

@@ -48,7 +48,7 @@ round-off, and the energy terms are the exact work of the pair forces, so
 kinetic + internal energy is conserved up to the time-integration error.
 Elastic strain energy and plastic work both sit in e.
 
-One-sided anvil (``model.tension_free_mirror_y``, scene key ``domain.anvil_y``): a mirror plane at y = 0
+One-sided anvil (``model.anvil_y``, scene key ``domain.anvil_y``): a mirror plane at y = 0
 holds tension (a ghost pair pulls as hard as it pushes), a real anvil does not. Across that plane only
 (the images with sy < 0, the doubly mirrored one included; the axis mirror x = 0 of r-z stays a true
 symmetry) both partners of a solid pair enter with sigma minus its tensile principal part T
@@ -264,7 +264,7 @@ def pair_terms(model, inp: PairInputs, pairs, refl) -> PairSums:
     if model.solids:
         sxy = sx * sy  # the mirrored shear stress changes sign
         # a one-sided anvil (module docstring): the ghosts across y = 0 carry tension-free stress
-        anvil = model.tension_free_mirror_y and sy < 0
+        anvil = model.anvil_y and sy < 0
         artificial_stress = model.artificial_stress and not anvil
         ai, aj = own(inp.As)[:, None, :], g(inp.As)
         if anvil:

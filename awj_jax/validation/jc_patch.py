@@ -107,8 +107,8 @@ def _patch(scene):
         raise ConfigError(f"material {material.name!r}: failure = {material.failure!r}; the reference JC curve "
                           "has no damage, set failure = 'none'")
     if scene.domain.geometry != "plane-strain" or scene.domain.periodic_x or scene.domain.periodic_y \
-            or scene.domain.mirror_x or scene.domain.symmetry_y:
-        raise ConfigError("jc-patch needs a plane-strain domain without periodic axes or symmetry planes")
+            or any(scene.domain.mirror_planes):
+        raise ConfigError("jc-patch needs a plane-strain domain without periodic axes or mirror planes")
     return blocks[0], material
 
 

@@ -108,8 +108,8 @@ def simulate(overrides=(), ref: TaylorReference = COPPER_146):
     if ref.material:
         overrides = (f'blocks[0].material="{ref.material}"', *overrides)
     scene, _ = load_scene(ref.scene, overrides)
-    if scene.domain.geometry != "axisymmetric" or not scene.domain.symmetry_y:
-        raise ConfigError(f"{ref.scene} needs domain.geometry = 'axisymmetric' and domain.symmetry_y = true "
+    if scene.domain.geometry != "axisymmetric" or not scene.domain.mirror_y:
+        raise ConfigError(f"{ref.scene} needs domain.geometry = 'axisymmetric' and domain.mirror_y = true "
                           "(the rigid anvil)")
     bars = [b for b in scene.blocks if b.role == "solid"]
     if len(bars) != 1 or bars[0].velocity[0] != 0.0 or bars[0].velocity[1] >= 0.0:
