@@ -31,35 +31,52 @@ def solid_blocks(scene) -> tuple[int, ...]:
     return tuple(i for i, b in enumerate(scene.blocks) if b.role == "solid")
 
 
+def intact(particles, target=True):
+    """(N,) bool: the particles that count (active, not failed: ``solid.failed``) among ``target`` ((N,) bool,
+    or True: all)."""
+    ok = particles.active & target
+    return ok if particles.solid is None else ok & ~particles.solid.failed
+
+
 def _intact(state, target):
-    p = state.particles
-    ok = p.active & target
-    return ok if p.solid is None else ok & ~p.solid.failed
+    return intact(state.particles, target)
+
+
+def bar_extent(x, use, dx: float):
+    """The one bar rule: (final length, impact-face diameter) [m] of a Taylor bar on the anvil y = 0 with its
+    axis at x = 0, from positions ``x`` (N, 2) [m] (state coordinates), ``use`` (N,) bool (the bar's intact
+    particles, :func:`intact`) and the spacing ``dx`` [m]:
+
+        L = max_{i in use} y_i + dx/2
+        D = 2 (max_{i in face} x_i + dx/2),   face = {i in use : y_i < min_{j in use} y_j + dx/2}
+
+    (each particle stands for its dx-wide cell). numpy arrays give numpy scalars (awj validate measures in
+    float64 on the host), JAX arrays traced ones (the fits' observables)."""
+    xp = np if isinstance(x, np.ndarray) else jnp
+    y = x[:, 1]
+    length = xp.max(xp.where(use, y, -xp.inf)) + 0.5 * dx
+    face = use & (y < xp.min(xp.where(use, y, xp.inf)) + 0.5 * dx)
+    diameter = 2.0 * (xp.max(xp.where(face, x[:, 0], -xp.inf)) + 0.5 * dx)
+    return length, diameter
 
 
 def bar_length(scene):
-    """Taylor bar final length [m]: the highest intact bar particle + dx/2 (as validation/taylor_bar.measure)."""
+    """Taylor bar final length [m] of the intact particles of the solid blocks (:func:`bar_extent`, the rule
+    validation/taylor_bar.measure applies too)."""
     blocks = solid_blocks(scene)
 
     def obs(built, state):
-        use = _intact(state, target_mask(built, blocks))
-        dx = built.model.dx
-        return jnp.max(jnp.where(use, state.particles.x[:, 1], -jnp.inf)) + 0.5 * dx
+        return bar_extent(state.particles.x, _intact(state, target_mask(built, blocks)), built.model.dx)[0]
 
     return obs
 
 
 def bar_face_diameter(scene):
-    """Taylor bar impact-face diameter [m]: 2 (largest radius of the lowest row + dx/2) (taylor_bar.measure)."""
+    """Taylor bar impact-face diameter [m] of the intact particles of the solid blocks (:func:`bar_extent`)."""
     blocks = solid_blocks(scene)
 
     def obs(built, state):
-        use = _intact(state, target_mask(built, blocks))
-        x = state.particles.x
-        dx = built.model.dx
-        y_min = jnp.min(jnp.where(use, x[:, 1], jnp.inf))
-        face = use & (x[:, 1] < y_min + 0.5 * dx)
-        return 2.0 * (jnp.max(jnp.where(face, x[:, 0], -jnp.inf)) + 0.5 * dx)
+        return bar_extent(state.particles.x, _intact(state, target_mask(built, blocks)), built.model.dx)[1]
 
     return obs
 

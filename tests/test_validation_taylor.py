@@ -20,6 +20,36 @@ def test_measure_reads_the_undeformed_bar():
     assert (FINAL_LENGTH_MM, FACE_DIAMETER_MM) == (18.69, 10.67)
 
 
+def test_the_fits_and_the_validation_measure_the_bar_by_one_rule():
+    """observables.bar_length / bar_face_diameter (the fits') and taylor_bar.measure (awj validate) are one rule
+    (observables.bar_extent on the intact particles): a failed top row is left out of both."""
+    from types import SimpleNamespace
+
+    from awj_jax import observables as ob
+    from awj_jax.pytree import replace
+
+    scene, _ = load_scene("taylor-bar-cu-146")
+    built = build(scene)
+    dx = scene.discretisation.dx
+    parts = built.particles
+    y = np.asarray(parts.x[:, 1])
+    top = y > y.max() - 0.5 * dx
+    parts = replace(parts, solid=replace(parts.solid, failed=parts.solid.failed | top))
+    length, diameter = measure(parts, dx)
+    assert length == pytest.approx(25.4e-3 - dx, rel=1e-6) and diameter == pytest.approx(7.62e-3, rel=1e-6)
+    state = SimpleNamespace(particles=parts)
+    assert float(ob.bar_length(scene)(built, state)) == pytest.approx(length, rel=1e-6)
+    assert float(ob.bar_face_diameter(scene)(built, state)) == pytest.approx(diameter, rel=1e-6)
+    assert measure(built.particles, dx) == bar_extent_of(built.particles, dx)
+
+
+def bar_extent_of(particles, dx):
+    """The rule written out on the host: the highest active particle + dx/2, the lowest row's widest + dx/2."""
+    x = np.asarray(particles.x, dtype=np.float64)[np.asarray(particles.active)]
+    face = x[:, 1] < x[:, 1].min() + 0.5 * dx
+    return float(x[:, 1].max() + 0.5 * dx), float(2.0 * (x[face, 0].max() + 0.5 * dx))
+
+
 def test_steel_scene_is_the_benchmark_bar():
     scene, _ = load_scene(STEEL_287.scene)
     parts = build(scene).particles

@@ -24,8 +24,9 @@ the reported metric is the final length, the diameter and its error are in ``det
 
 Simulation: the scene of the case's name (x = r with the axis a mirror line, y = z with the anvil
 the mirror plane y = 0: rigid and frictionless). Measured at the end time, when the bar is at
-rest: final length = highest particle + dx/2 (the particle's half-cell), face diameter =
-2 (largest radius among the particles of the lowest row + dx/2).
+rest, on the intact particles (active, not failed; :func:`awj_jax.observables.bar_extent`, the rule the
+fits' bar_length and bar_face_diameter use too): final length = highest particle + dx/2 (the particle's
+half-cell), face diameter = 2 (largest radius among the particles of the lowest row + dx/2).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ import numpy as np
 from awj_jax import fem
 from awj_jax.config import load_scene
 from awj_jax.materials import resolve
+from awj_jax.observables import bar_extent, intact
 from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
 from awj_jax.validation import Case, CaseResult
@@ -93,14 +95,11 @@ STEEL_287 = TaylorReference(
 
 
 def measure(particles, dx: float) -> tuple[float, float]:
-    """(final length, face diameter) [m] of the bar in state coordinates (anvil at y = 0, axis at x = 0)."""
-    x = np.asarray(particles.x, dtype=np.float64)
-    keep = np.asarray(particles.active)
-    x = x[keep]
-    length = float(x[:, 1].max() + 0.5 * dx)
-    face = x[:, 1] < x[:, 1].min() + 0.5 * dx
-    diameter = float(2.0 * (x[face, 0].max() + 0.5 * dx))
-    return length, diameter
+    """(final length, face diameter) [m] of the bar in state coordinates (anvil at y = 0, axis at x = 0): the
+    one bar rule, :func:`awj_jax.observables.bar_extent` of the intact particles, in float64 on the host (the
+    case's scene holds the bar alone)."""
+    length, diameter = bar_extent(np.asarray(particles.x, dtype=np.float64), np.asarray(intact(particles)), dx)
+    return float(length), float(diameter)
 
 
 def simulate(overrides=(), ref: TaylorReference = COPPER_146):
