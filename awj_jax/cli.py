@@ -155,7 +155,7 @@ def _start_afresh(scene, text: str, out: Path) -> str:
     run was a built-in scene as it is, else with SCENE [--set ...] to fill in."""
     from awj_jax.config import builtin_scenes, load_scene, resolved_toml
 
-    exact = scene.name in builtin_scenes() and resolved_toml(load_scene(scene.name)[0]) == text
+    exact = scene.name in builtin_scenes() and resolved_toml(load_scene(scene.name)[0]) == resolved_toml(scene)
     return f"`awj run {scene.name if exact else 'SCENE [--set ...]'} --out {out} --overwrite`"
 
 

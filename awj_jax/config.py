@@ -500,6 +500,20 @@ def scene_for_seed(scene: Scene, seed: int) -> Scene:
     return dataclasses.replace(scene, grains=grains)
 
 
+def same_scene(text: str, scene: Scene) -> bool:
+    """Whether ``text`` (a resolved scene TOML stored in a file) is ``scene``: the same text, or, for a file
+    written under old key names (:data:`RENAMED_KEYS`), the same scene once read again; False for text that
+    does not parse."""
+    if text == resolved_toml(scene):
+        return True
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return resolved_toml(parse_scene(text)) == resolved_toml(scene)
+    except (ConfigError, TypeError):
+        return False
+
+
 def resolved_toml(scene: Scene) -> str:
     """The scene after defaults and overrides, as TOML."""
     return dumps_toml(to_dict(scene))

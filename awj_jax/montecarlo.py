@@ -49,7 +49,7 @@ import numpy as np
 from awj_jax import atomic
 from awj_jax import checkpoint as ckpt
 from awj_jax.batch import BatchRunner, build_batch, member, seeds_mesh
-from awj_jax.config import Scene, resolved_toml
+from awj_jax.config import Scene, resolved_toml, same_scene
 from awj_jax.connected import CONNECT_RADIUS_DX
 from awj_jax.convergence import t975
 from awj_jax.ensemble_ci import METRICS, CiTarget, should_stop
@@ -122,16 +122,17 @@ def _new_data(scene: Scene, n_times: int) -> dict:
 def _read(path: Path, scene: Scene, n_times: int) -> dict:
     """The content of an existing Monte Carlo file of ``scene`` (ValueError for another scene or time grid)."""
     with h5py.File(path, "r") as f:
-        if f.attrs.get("scene_toml") != resolved_toml(scene) or f["time"].shape[0] != n_times:
+        if not same_scene(str(f.attrs.get("scene_toml", "")), scene) or f["time"].shape[0] != n_times:
             raise ConfigError(f"{path} holds a Monte Carlo run of another scene or time grid; use another --out "
                               "or --no-resume")
         if f.attrs.get("kerf_rule") != KERF_RULE:
             rule = f.attrs.get("kerf_rule", "every intact target particle (the rule before the connected target)")
             raise ConfigError(f"{path} was measured by another kerf rule ({rule}; now: {KERF_RULE}); use another "
                               "--out or --no-resume")
-        # a file written before the material record gains it (the scene is the same)
+        # a file written before the material record gains it, and one written under old scene key names the
+        # scene's text of now (config.same_scene: the scene is the same)
         record = scene_record(scene, material_names(scene)).attrs()
-        data = {"attrs": {k: read_attr(v) for k, v in f.attrs.items()} | record,
+        data = {"attrs": {k: read_attr(v) for k, v in f.attrs.items()} | record | {"scene_toml": resolved_toml(scene)},
                 "seeds": f["seeds"][()], "keys": f["keys"][()], "done": f["done"][()].astype(bool),
                 "time": f["time"][()], "metrics": {m: f[f"metrics/{m}"][()] for m in METRICS}}
         data["status"], data["status_message"] = _status(f, data["done"])

@@ -109,3 +109,16 @@ def test_old_mirror_keys_read_with_a_warning_and_build_the_same_scene():
         assert parse_scene(new, ["domain.symmetry_y=false"]).domain.mirror_y is False
     with pytest.raises(ConfigError, match="domain.symmetry_y and domain.mirror_y are one setting"):
         parse_scene(new.replace("mirror_y = true", "mirror_y = true\nsymmetry_y = true"))
+
+
+def test_a_resolved_scene_stored_under_the_old_key_names_is_the_same_scene():
+    """config.same_scene (a Monte Carlo file's resume check): the stored resolved TOML of a file written
+    before the keys were renamed is the scene; another scene or text that does not parse is not."""
+    from awj_jax.config import resolved_toml, same_scene
+
+    scene, _ = load_scene("taylor-bar-cu-146")
+    now = resolved_toml(scene)
+    before = now.replace("mirror_y = true", "symmetry_y = true")
+    assert before != now and same_scene(now, scene) and same_scene(before, scene)
+    assert not same_scene(before.replace("t_end = 8e-05", "t_end = 7e-05"), scene)
+    assert not same_scene("not toml [", scene) and not same_scene("", scene)
