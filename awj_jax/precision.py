@@ -5,8 +5,9 @@ with its x64 mode on; without it a float64 array silently becomes float32. Build
 the mode: :func:`awj_jax.scene.build` of a float64 scene with the mode off is a ConfigError (:func:`require`).
 The mode is chosen by whoever runs the program:
 
-* the command line (``awj run``, ``montecarlo``, ``fit``, ``validate``) switches it on once, at its start,
-  when the scene (or ``--set discretisation.precision=float64``) asks for float64 (:func:`switch_on`);
+* the command line switches it on once, at its start (:func:`switch_on`): ``awj run``, ``montecarlo`` and
+  ``fit`` when their scene asks for float64, ``awj validate`` when ``--set discretisation.precision=float64``
+  does (a case whose own scene is float64 runs in its scope, below);
 * a library user switches it on for a block of code (the whole build and run, the results read inside)::
 
       from awj_jax import precision
