@@ -30,6 +30,7 @@ from typing import Literal
 from awj_jax.materials import Material
 from awj_jax.output_policy import SAFE_NAME  # the one safe-name rule of every output
 from awj_jax.scene_checks import TOTAL_LAGRANGIAN, check_inflow, check_total_lagrangian
+from awj_jax.scene_keys import renamed_keys, renamed_override
 from awj_jax.schema import ConfigError, apply_overrides, check_bom, dumps_toml, load, spec, to_dict
 
 
@@ -446,40 +447,6 @@ def parse_scene(text: str, overrides: list[str] | tuple[str, ...] = ()) -> Scene
     return load(Scene, data)
 
 
-# Scene keys under their old names, readable for one release: (table, old key) -> new key.
-RENAMED_KEYS = {("domain", "symmetry_x"): "mirror_x", ("domain", "symmetry_y"): "mirror_y"}
-
-
-def _deprecated_key(table: str, old: str, new: str) -> None:
-    warnings.warn(f"scene key {table}.{old} is deprecated: write {table}.{new} (the same setting)",
-                  DeprecationWarning, stacklevel=4)
-
-
-def renamed_keys(data: dict) -> dict:
-    """``data`` (a scene's parsed TOML) with the keys of :data:`RENAMED_KEYS` under their new names, a
-    DeprecationWarning for each old one; a one-line ConfigError where a table holds both names of a key."""
-    out = dict(data)
-    for (table, old), new in RENAMED_KEYS.items():
-        t = out.get(table)
-        if isinstance(t, dict) and old in t:
-            if new in t:
-                raise ConfigError(f"{table}.{old} and {table}.{new} are one setting ({old} is its old name): "
-                                  f"give {table}.{new} only")
-            _deprecated_key(table, old, new)
-            out[table] = {(new if k == old else k): v for k, v in t.items()}
-    return out
-
-
-def renamed_override(text: str) -> str:
-    """A ``--set KEY=VALUE`` override with an old key of :data:`RENAMED_KEYS` under its new name (a
-    DeprecationWarning); any other override unchanged."""
-    key, sep, value = str(text).partition("=")
-    for (table, old), new in RENAMED_KEYS.items():
-        if sep and key.strip() == f"{table}.{old}":
-            _deprecated_key(table, old, new)
-            return f"{table}.{new}={value}"
-    return text
-
 
 def load_scene(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> tuple[Scene, str]:
     """Return (Scene, the TOML text as the user wrote it) for a name or a path."""
@@ -502,8 +469,8 @@ def scene_for_seed(scene: Scene, seed: int) -> Scene:
 
 def same_scene(text: str, scene: Scene) -> bool:
     """Whether ``text`` (a resolved scene TOML stored in a file) is ``scene``: the same text, or, for a file
-    written under old key names (:data:`RENAMED_KEYS`), the same scene once read again; False for text that
-    does not parse."""
+    written under old key names (:data:`awj_jax.scene_keys.RENAMED_KEYS`), the same scene once read again;
+    False for text that does not parse."""
     if text == resolved_toml(scene):
         return True
     try:

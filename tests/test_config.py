@@ -82,35 +82,6 @@ def test_a_contact_reach_of_one_spacing_is_refused():
     assert load_scene("cutting", ["numerics.contact_reach=1.01"])[0].numerics.contact_reach == 1.01
 
 
-def test_old_mirror_keys_read_with_a_warning_and_build_the_same_scene():
-    """domain.symmetry_x / symmetry_y (the old names of mirror_x / mirror_y) still read, for one release, with a
-    one-line DeprecationWarning naming both keys, in the file and in --set; the scene builds identically."""
-    import jax
-    import numpy as np
-
-    from awj_jax.config import scene_text
-    from awj_jax.scene import build
-
-    new = scene_text("taylor-bar-cu-146")
-    assert "mirror_y = true" in new
-    old = new.replace("mirror_y = true", "symmetry_y = true\nsymmetry_x = true")
-    with pytest.warns(DeprecationWarning) as caught:
-        old_scene = parse_scene(old)
-    messages = sorted(str(w.message) for w in caught)
-    assert messages == ["scene key domain.symmetry_x is deprecated: write domain.mirror_x (the same setting)",
-                        "scene key domain.symmetry_y is deprecated: write domain.mirror_y (the same setting)"]
-    new_scene = parse_scene(new, ["domain.mirror_x=true"])
-    assert old_scene == new_scene
-    a, b = build(old_scene), build(new_scene)
-    assert a.model == b.model and a.model.mirror_x and a.model.mirror_y
-    for x, y in zip(jax.tree.leaves((a.particles, a.params)), jax.tree.leaves((b.particles, b.params))):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    with pytest.warns(DeprecationWarning, match="domain.symmetry_y is deprecated"):
-        assert parse_scene(new, ["domain.symmetry_y=false"]).domain.mirror_y is False
-    with pytest.raises(ConfigError, match="domain.symmetry_y and domain.mirror_y are one setting"):
-        parse_scene(new.replace("mirror_y = true", "mirror_y = true\nsymmetry_y = true"))
-
-
 def test_a_resolved_scene_stored_under_the_old_key_names_is_the_same_scene():
     """config.same_scene (a Monte Carlo file's resume check): the stored resolved TOML of a file written
     before the keys were renamed is the scene; another scene or text that does not parse is not."""

@@ -127,6 +127,7 @@ LAYERS = {
     # 1 config: what a scene file says, checked without JAX
     "awj_jax.materials": CONFIG,
     "awj_jax.config": CONFIG,
+    "awj_jax.scene_keys": CONFIG,  # scene keys under their old names, read for one release: JAX-free
     "awj_jax.scene_checks": CONFIG,  # the checks across a scene's sections (inlet, total-Lagrangian): JAX-free
     "awj_jax.lattice": CONFIG,  # where a block's particles sit on the dx lattice: JAX-free, shared by config and scene
     "awj_jax.guards": CONFIG,  # the pre-run checks of a scene: JAX-free, so they stay with the config
