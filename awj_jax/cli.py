@@ -155,7 +155,7 @@ def _start_afresh(scene, text: str, out: Path) -> str:
     run was a built-in scene as it is, else with SCENE [--set ...] to fill in."""
     from awj_jax.config import builtin_scenes, load_scene, resolved_toml
 
-    exact = scene.name in builtin_scenes() and resolved_toml(load_scene(scene.name)[0]) == text
+    exact = scene.name in builtin_scenes() and resolved_toml(load_scene(scene.name)[0]) == resolved_toml(scene)
     return f"`awj run {scene.name if exact else 'SCENE [--set ...]'} --out {out} --overwrite`"
 
 
@@ -180,12 +180,13 @@ def _cmd_run(args) -> int:
 
         check_lattice(scene, strict=True)
     # JAX loads from here on: the scene and the output path are valid
-    from awj_jax import compile_cache
+    from awj_jax import compile_cache, precision
     from awj_jax.cli_commands import analyse as analyse_kerf
     from awj_jax.cli_commands import plot_files
     from awj_jax.simulate import run_scene
 
     compile_cache.enable()
+    precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
 
     cutting = bool(scene.grains) or any(b.role == "fluid" for b in scene.blocks)
     analyse = scene.time.snapshots and cutting

@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -29,6 +30,7 @@ from typing import Literal
 from awj_jax.materials import Material
 from awj_jax.output_policy import SAFE_NAME  # the one safe-name rule of every output
 from awj_jax.scene_checks import TOTAL_LAGRANGIAN, check_inflow, check_total_lagrangian
+from awj_jax.scene_keys import renamed_keys, renamed_override
 from awj_jax.schema import ConfigError, apply_overrides, check_bom, dumps_toml, load, spec, to_dict
 
 
@@ -43,11 +45,11 @@ class DomainSpec:
     periodic_y: bool = spec(False, doc="periodic along y")
     geometry: Literal["plane-strain", "axisymmetric"] = spec(
         "plane-strain", doc="2D plane strain, or axisymmetric r-z (x = r, y = z, axis at x = lower[0] = 0)")
-    symmetry_x: bool | None = spec(None, doc="mirror (symmetry) plane at x = lower[0]; default: on for "
-                                   "axisymmetric (the axis), off otherwise")
-    symmetry_y: bool = spec(False, doc="mirror (symmetry) plane at y = lower[1], e.g. a frictionless rigid "
-                            "anvil")
-    anvil_y: bool = spec(False, doc="the symmetry_y plane is a one-sided anvil: across it a solid carries its "
+    mirror_x: bool | None = spec(None, doc="mirror (symmetry) plane at x = lower[0]; default: on for "
+                                 "axisymmetric (the axis), off otherwise (was symmetry_x)")
+    mirror_y: bool = spec(False, doc="mirror (symmetry) plane at y = lower[1], e.g. a frictionless rigid "
+                          "anvil (was symmetry_y)")
+    anvil_y: bool = spec(False, doc="the mirror_y plane is a one-sided anvil: across it a solid carries its "
                          "stress less the tensile principal part (it pushes, never pulls), and no artificial "
                          "stress; off: a true symmetry plane that holds tension")
 
@@ -60,21 +62,22 @@ class DomainSpec:
             if self.lower[0] != 0.0:
                 raise ConfigError(f"domain.lower[0] = {self.lower[0]} must be 0 for geometry = 'axisymmetric' "
                                   "(x is the radius; the axis is at x = 0)")
-            if self.symmetry_x is False:
-                raise ConfigError("domain.symmetry_x = false is not allowed for geometry = 'axisymmetric': "
-                                  "the axis is a symmetry plane")
+            if self.mirror_x is False:
+                raise ConfigError("domain.mirror_x = false is not allowed for geometry = 'axisymmetric': "
+                                  "the axis is a mirror plane")
             if self.periodic_x:
                 raise ConfigError("domain.periodic_x = true is not allowed for geometry = 'axisymmetric'")
-        if self.mirror_x and self.periodic_x:
-            raise ConfigError("domain.symmetry_x and domain.periodic_x exclude each other")
-        if self.symmetry_y and self.periodic_y:
-            raise ConfigError("domain.symmetry_y and domain.periodic_y exclude each other")
-        if self.anvil_y and not self.symmetry_y:
-            raise ConfigError("domain.anvil_y = true needs domain.symmetry_y = true (the anvil is that plane)")
+        if self.mirror_planes[0] and self.periodic_x:
+            raise ConfigError("domain.mirror_x and domain.periodic_x exclude each other")
+        if self.mirror_y and self.periodic_y:
+            raise ConfigError("domain.mirror_y and domain.periodic_y exclude each other")
+        if self.anvil_y and not self.mirror_y:
+            raise ConfigError("domain.anvil_y = true needs domain.mirror_y = true (the anvil is that plane)")
 
     @property
-    def mirror_x(self) -> bool:
-        return self.geometry == "axisymmetric" if self.symmetry_x is None else bool(self.symmetry_x)
+    def mirror_planes(self) -> tuple[bool, bool]:
+        """(plane x = lower[0] on, plane y = lower[1] on): mirror_x resolved (None: on for axisymmetric)."""
+        return (self.geometry == "axisymmetric" if self.mirror_x is None else bool(self.mirror_x), self.mirror_y)
 
     @property
     def size(self) -> tuple[float, float]:
@@ -86,7 +89,9 @@ class Discretisation:
     dx: float = spec(doc="initial particle spacing", units="m", min=0.0, min_exclusive=True)
     h_factor: float = spec(1.3, doc="smoothing length / particle spacing", min=0.8, max=3.0)
     kernel: Literal["cubic", "wendland"] = spec("cubic", doc="SPH kernel")
-    precision: Literal["float32", "float64"] = spec("float32", doc="floating-point precision")
+    precision: Literal["float32", "float64"] = spec(
+        "float32", doc="floating-point precision (float64 needs JAX's x64 mode: awj switches it on, Python code "
+        "uses awj_jax.precision.float64())")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -363,9 +368,8 @@ class Scene:
                 jet = self.blocks[names.index(g.jet)]
                 if jet.shape != "rectangle" or jet.role != "fluid":
                     raise ConfigError(f"grains[{i}].jet = {g.jet!r} must name a rectangular fluid block")
-        if self.grains and (self.domain.geometry == "axisymmetric" or self.domain.mirror_x
-                            or self.domain.symmetry_y):
-            raise ConfigError("grains need geometry = 'plane-strain' without symmetry planes (a grain's mirror "
+        if self.grains and (self.domain.geometry == "axisymmetric" or any(self.domain.mirror_planes)):
+            raise ConfigError("grains need geometry = 'plane-strain' without mirror planes (a grain's mirror "
                               "image would be a body of its own)")
         if self.numerics.solid_formulation == TOTAL_LAGRANGIAN:
             check_total_lagrangian(self)
@@ -439,8 +443,9 @@ def parse_scene(text: str, overrides: list[str] | tuple[str, ...] = ()) -> Scene
         data = tomllib.loads(text)
     except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
         raise ConfigError(f"scene TOML does not parse: {exc}") from None
-    data = apply_overrides(data, list(overrides))
+    data = apply_overrides(renamed_keys(data), [renamed_override(o) for o in overrides])
     return load(Scene, data)
+
 
 
 def load_scene(name_or_path: str, overrides: list[str] | tuple[str, ...] = ()) -> tuple[Scene, str]:
@@ -460,6 +465,20 @@ def scene_for_seed(scene: Scene, seed: int) -> Scene:
     grains = tuple(dataclasses.replace(g, seed=int(seed) + i) if g.layout == "random" else g
                    for i, g in enumerate(scene.grains))
     return dataclasses.replace(scene, grains=grains)
+
+
+def same_scene(text: str, scene: Scene) -> bool:
+    """Whether ``text`` (a resolved scene TOML stored in a file) is ``scene``: the same text, or, for a file
+    written under old key names (:data:`awj_jax.scene_keys.RENAMED_KEYS`), the same scene once read again;
+    False for text that does not parse."""
+    if text == resolved_toml(scene):
+        return True
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return resolved_toml(parse_scene(text)) == resolved_toml(scene)
+    except (ConfigError, TypeError):
+        return False
 
 
 def resolved_toml(scene: Scene) -> str:

@@ -22,13 +22,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awj_jax import precision
 from awj_jax.config import Scene
 from awj_jax.kernels import SUPPORT
 from awj_jax.lattice import block_points, block_spacing, check_lattice
 from awj_jax.material_table import MaterialTable
 from awj_jax.materials import resolve
 from awj_jax.model import Inlet, MaterialKinds, Model
-from awj_jax.neighbors import Domain
+from awj_jax.neighbours import Domain
 from awj_jax.params import InitialParams, NumericParams, Params
 from awj_jax.particle_rows import ParticleRows
 from awj_jax.physics.rigid import make_bodies
@@ -63,13 +64,10 @@ class Built:
 
 
 def dtype_of(scene: Scene):
-    """Array dtype of a scene. Asking for float64 switches on JAX's x64 mode
-    (a process-wide JAX setting; without it float64 arrays silently become
-    float32)."""
-    if scene.discretisation.precision == "float64":
-        jax.config.update("jax_enable_x64", True)
-        return jnp.float64
-    return jnp.float32
+    """Array dtype of a scene. A float64 scene needs JAX's x64 mode on already (it is never switched here):
+    a one-line ConfigError otherwise (:mod:`awj_jax.precision`)."""
+    precision.require(scene.discretisation.precision)
+    return jnp.float64 if scene.discretisation.precision == "float64" else jnp.float32
 
 
 CPU_ROW_BLOCK = 4096  # rows per block: keeps a block's (B, K) pair arrays in cache
@@ -120,9 +118,9 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         gradient_correction=n.gradient_correction,
         solid_force_correction=n.solid_force_correction,
         axisymmetric=scene.domain.geometry == "axisymmetric",
-        mirror_x=scene.domain.mirror_x,
-        mirror_y=scene.domain.symmetry_y,
-        tension_free_mirror_y=scene.domain.anvil_y,
+        mirror_x=scene.domain.mirror_planes[0],
+        mirror_y=scene.domain.mirror_y,
+        anvil_y=scene.domain.anvil_y,
         clamps=has_clamps,
         rigid=bool(scene.grains),
         contact=contact,
@@ -199,15 +197,15 @@ def build(scene: Scene, layouts=None) -> Built:
     draws its own from its seed.
     """
     check_lattice(scene)
-    dtype = dtype_of(scene)
     names = material_names(scene)
     mats = resolve(names, scene.materials)
-    table = MaterialTable.build(mats, dtype)
     dx = scene.discretisation.dx
     rows = block_rows(scene, names, mats)
     _check_duplicates(rows.x, dx)
     kinds = MaterialKinds.of(mats)
     _check_scene_physics(scene, kinds)
+    dtype = dtype_of(scene)  # the scene's own errors before the x64 mode's
+    table = MaterialTable.build(mats, dtype)
     fed = fed_jet(scene)
 
     grains = None
@@ -357,8 +355,8 @@ def _check_scene_physics(scene, kinds):
         raise ConfigError("numerics.viscosity = true is not available for geometry = 'axisymmetric'")
     if axi and n.density == "summation":
         raise ConfigError("numerics.density = 'summation' is not available for geometry = 'axisymmetric'")
-    if (scene.domain.mirror_x or scene.domain.symmetry_y) and n.density == "summation":
-        raise ConfigError("numerics.density = 'summation' is not available with symmetry planes")
+    if any(scene.domain.mirror_planes) and n.density == "summation":
+        raise ConfigError("numerics.density = 'summation' is not available with mirror planes")
     if kinds.has_solids and n.shifting > 0.0:
         raise ConfigError(f"numerics.shifting = {n.shifting} is for enclosed fluid flows; it must be 0 in "
                           "scenes with solids (it would move material points relative to their stress)")

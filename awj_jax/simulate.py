@@ -16,7 +16,7 @@ from awj_jax import __version__
 from awj_jax.config import Scene, resolved_toml
 from awj_jax.io import RunWriter, checkpoint_path
 from awj_jax.material_record import scene_record
-from awj_jax.rollout import Guards, Runner, RunResult
+from awj_jax.rollout import Runner, RunResult, RunStops
 from awj_jax.scene import Built, build, material_names
 from awj_jax.schema import ConfigError
 
@@ -50,7 +50,7 @@ class Prepared:
         return self.runner.run(state, nbrs, t.t_end, max_steps=t.max_steps, writer=writer,
                                snapshots=t.snapshots if writer is not None else 0,
                                origin=self.built.origin, progress=progress, checkpoint_every=t.checkpoint_chunks,
-                               resume=resume, guards=Guards.from_numerics(n))
+                               resume=resume, stops=RunStops.from_numerics(n))
 
 
 def prepare(scene: Scene) -> Prepared:
@@ -61,9 +61,10 @@ def prepare(scene: Scene) -> Prepared:
 
 
 def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
-    """The /meta attrs of a run file: versions, machine, scene name, precision, particles, dx, the
+    """The /meta attrs of a run file: versions, machine, scene name, precision, particles, the
     material rows ('materials', comma-separated) and their record (:mod:`awj_jax.material_record`:
-    material_names, material_kinds, material_failure), the overrides and the resolved scene TOML."""
+    material_names, material_kinds, material_failure), the overrides and the resolved scene TOML (which
+    holds dx, the file's one copy of it: :meth:`awj_jax.io.RunData.spacing` reads it)."""
     names = material_names(scene)
     return {
         "awj_jax_version": __version__,
@@ -73,7 +74,6 @@ def run_meta(scene: Scene, prepared: Prepared, overrides=()) -> dict:
         "scene_name": scene.name,
         "precision": scene.discretisation.precision,
         "particles": int(prepared.built.particles.n),
-        "dx": float(scene.discretisation.dx),
         "materials": ",".join(names),
         **scene_record(scene, names).attrs(),
         "overrides": "\n".join(overrides),

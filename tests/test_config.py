@@ -80,3 +80,16 @@ def test_a_contact_reach_of_one_spacing_is_refused():
     with pytest.raises(ConfigError, match=r"numerics.contact_reach = 1.0 is out of range: must be > 1.0 and <= 4.0"):
         load_scene("cutting", ["numerics.contact_reach=1.0"])
     assert load_scene("cutting", ["numerics.contact_reach=1.01"])[0].numerics.contact_reach == 1.01
+
+
+def test_a_resolved_scene_stored_under_the_old_key_names_is_the_same_scene():
+    """config.same_scene (a Monte Carlo file's resume check): the stored resolved TOML of a file written
+    before the keys were renamed is the scene; another scene or text that does not parse is not."""
+    from awj_jax.config import resolved_toml, same_scene
+
+    scene, _ = load_scene("taylor-bar-cu-146")
+    now = resolved_toml(scene)
+    before = now.replace("mirror_y = true", "symmetry_y = true")
+    assert before != now and same_scene(now, scene) and same_scene(before, scene)
+    assert not same_scene(before.replace("t_end = 8e-05", "t_end = 7e-05"), scene)
+    assert not same_scene("not toml [", scene) and not same_scene("", scene)

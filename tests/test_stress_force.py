@@ -151,7 +151,7 @@ def test_the_artificial_stress_is_symmetric_and_zero_without_tension(x64):
 def test_across_the_anvil_both_partners_enter_tension_free_and_the_artificial_stress_is_dropped(x64):
     prep, model = _solid_box()
     p = prep.built.particles
-    model = dataclasses.replace(model, tension_free_mirror_y=True, artificial_stress=True)
+    model = dataclasses.replace(model, anvil_y=True, artificial_stress=True)
     fields = _stress_inputs(p, seed=10)
     _, inp, pairs, st = pair_block(prep, p, R=jnp.ones((p.n, 3)), as_exponent=jnp.asarray(4.0), **fields)
     ai, aj = stress_force.deviatoric_coefficients(model, inp, pairs, (1, -1), st)

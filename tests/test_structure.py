@@ -115,6 +115,7 @@ LAYERS = {
     "awj_jax.kernels": FOUNDATION,
     "awj_jax.eos": FOUNDATION,
     "awj_jax.compile_cache": FOUNDATION,
+    "awj_jax.precision": FOUNDATION,  # the run's precision and the x64 switch it needs (scoped or at start)
     "awj_jax.profile": FOUNDATION,
     "awj_jax.connected": FOUNDATION,
     "awj_jax.crater_metrics": FOUNDATION,  # crater depth, diameter, pile-up, restitution: numpy only
@@ -124,6 +125,7 @@ LAYERS = {
     # 1 config: what a scene file says, checked without JAX
     "awj_jax.materials": CONFIG,
     "awj_jax.config": CONFIG,
+    "awj_jax.scene_keys": CONFIG,  # scene keys under their old names, read for one release: JAX-free
     "awj_jax.scene_checks": CONFIG,  # the checks across a scene's sections (inlet, total-Lagrangian): JAX-free
     "awj_jax.lattice": CONFIG,  # where a block's particles sit on the dx lattice: JAX-free, shared by config and scene
     "awj_jax.guards": CONFIG,  # the pre-run checks of a scene: JAX-free, so they stay with the config
@@ -133,7 +135,7 @@ LAYERS = {
     "awj_jax.material_table": PHYSICS,
     "awj_jax.params": PHYSICS,
     "awj_jax.model": PHYSICS,
-    "awj_jax.neighbors": PHYSICS,
+    "awj_jax.neighbours": PHYSICS,
     "awj_jax.neighbour_build": PHYSICS,
     "awj_jax.state": PHYSICS,
     "awj_jax.physics": PHYSICS,

@@ -1,4 +1,4 @@
-"""Symmetry planes: ghost images of the real particles across x = 0 and/or y = 0 (docs/physics.md, symmetry planes).
+"""Mirror planes: ghost images of the real particles across x = 0 and/or y = 0 (docs/physics.md, mirror planes).
 
 A mirror plane at x = 0 (the axis in r-z) and/or y = 0 of the state coordinates acts through ghost images
 of the real particles: the ghost of j is at x'_j = (sx x_j, sy y_j) for the reflection signs
@@ -25,7 +25,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from awj_jax.neighbors import minimum_image
+from awj_jax.neighbours import minimum_image
 from awj_jax.physics import pair_inputs
 from awj_jax.physics.pairs import Pairs, map_rows
 

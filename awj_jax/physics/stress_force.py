@@ -19,7 +19,7 @@ integration. A uniform stress is force-free on a full lattice.
 Contact carries no tension from a solid: across an interface a solid enters with its stress minus its
 tensile principal part (``As_c`` of :class:`~awj_jax.physics.pair_inputs.PairInputs`).
 
-One-sided anvil (``model.tension_free_mirror_y``, scene key ``domain.anvil_y``): a mirror plane at y = 0
+One-sided anvil (``model.anvil_y``, scene key ``domain.anvil_y``): a mirror plane at y = 0
 holds tension (a ghost pair pulls as hard as it pushes), a real anvil does not. Across that plane only
 (the images with sy < 0, the doubly mirrored one included; the axis mirror x = 0 of r-z stays a true
 symmetry) both partners of a solid pair enter with sigma minus its tensile principal part T
@@ -73,7 +73,7 @@ def pressure_force(model, inp, pairs, refl, st) -> RowRates:
 
 def anvil_pair(model, refl) -> bool:
     """Whether the partners of this reflection are the ghosts across a one-sided anvil (module docstring)."""
-    return model.tension_free_mirror_y and refl[1] < 0
+    return model.anvil_y and refl[1] < 0
 
 
 def deviatoric_coefficients(model, inp, pairs, refl, st):
