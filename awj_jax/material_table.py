@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -80,7 +81,8 @@ class MaterialTable:
     @classmethod
     def build(cls, materials: tuple[Material, ...], dtype) -> MaterialTable:
         """Stack ``materials`` (in ``Particles.mat`` order) into a table of ``dtype`` arrays."""
-        cols = {c: jnp.asarray(np.array([getattr(m, c) for m in materials], float), dtype=dtype) for c in COLUMNS}
+        cols = {c: jax.device_put(np.array([getattr(m, c) for m in materials], float).astype(np.dtype(dtype)))
+                for c in COLUMNS}  # cast on the host and copied: no one-operation program
         return cls(**cols, names=tuple(m.name for m in materials))
 
     def index(self, name: str) -> int:

@@ -157,7 +157,7 @@ def build_params(scene: Scene, table: MaterialTable, contact_stiffness: float = 
     dtype = table.rho0.dtype
 
     def f(v):
-        return jnp.asarray(v, dtype=dtype)
+        return jax.device_put(np.asarray(v, dtype=np.dtype(dtype)))  # cast and copied: no one-operation program
 
     numerics = NumericParams(
         av_alpha=f(n.av_alpha), av_beta=f(n.av_beta), artificial_stress=f(n.artificial_stress),
@@ -234,7 +234,7 @@ def build(scene: Scene, layouts=None) -> Built:
     params = build_params(scene, table, stiffness)
 
     def f(a):
-        return jnp.asarray(a, dtype=dtype)
+        return jax.device_put(np.asarray(a, dtype=np.dtype(dtype)))  # cast and copied: no one-operation program
 
     # Areas: per unit depth (plane strain) or per radian (axisymmetric: r dA); the masses are rho0 area.
     area = rows.area.copy()  # a block particle's s_x s_y (lattice.block_spacing)
@@ -248,12 +248,13 @@ def build(scene: Scene, layouts=None) -> Built:
     solid = None
     if kinds.has_solids:
         solid = SolidState(S=f(np.zeros((n, 4))), eps_p=zeros, eps_dot_p=zeros, T=zeros, damage=zeros,
-                           failed=jnp.zeros(n, dtype=bool))
+                           failed=jax.device_put(np.zeros(n, dtype=bool)))
     template = Particles(
         x=f(x), v=f(np.zeros((n, 2))), rho=zeros, e=zeros, p=zeros, c=zeros, mass=zeros,
-        mat=jnp.asarray(mat, dtype=jnp.int32), active=jnp.asarray(rows.active), wall=jnp.asarray(rows.wall),
-        body=jnp.asarray(body, dtype=jnp.int32), pid=jnp.arange(n, dtype=jnp.int32),
-        clamped=jnp.asarray(rows.clamp) if rows.clamp.any() else None, solid=solid,
+        mat=jax.device_put(np.asarray(mat, np.int32)), active=jax.device_put(rows.active),
+        wall=jax.device_put(rows.wall), body=jax.device_put(np.asarray(body, np.int32)),
+        pid=jax.device_put(np.arange(n, dtype=np.int32)),
+        clamped=jax.device_put(rows.clamp) if rows.clamp.any() else None, solid=solid,
         offset=f(rows.offset) if grains is not None else None)
     bodies = group = None
     if grains is not None:
@@ -264,8 +265,18 @@ def build(scene: Scene, layouts=None) -> Built:
     built = Built(model=model, params=params, particles=template,
                   origin=(float(scene.domain.lower[0]), float(scene.domain.lower[1])), bodies=bodies,
                   area=area, block=rows.block, group=group)
-    parts, bodies = initial_particles(built, params)
+    parts, bodies = _initial_compiled(built, params)
     return dataclasses.replace(built, particles=parts, bodies=bodies)
+
+
+def _initial_compiled(built: Built, params: Params):
+    """:func:`initial_particles` as one compiled program (run eagerly, each of its operations compiled one)."""
+
+    def start(particles, bodies, area, block, group, params):
+        return initial_particles(dataclasses.replace(built, particles=particles, bodies=bodies, area=area,
+                                                     block=block, group=group), params)
+
+    return jax.jit(start)(built.particles, built.bodies, built.area, built.block, built.group, params)
 
 
 def block_rows(scene: Scene, names, mats) -> ParticleRows:

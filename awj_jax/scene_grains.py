@@ -181,7 +181,8 @@ def place_group(scene: Scene, i: int, layout=None, fed: FedJet | None = None) ->
     if params is None:
         return Placement(shape, None, np.asarray(g.centres, float), np.asarray(g.angles, float), velocity)
     if layout is None:  # a batch of one: bitwise the layout a batch member of this seed gets
-        lay = jax.tree_util.tree_map(lambda a: a[0], sample_layouts(params, jax.random.PRNGKey(g.seed)[None]))
+        keys = np.asarray(jax.random.PRNGKey(g.seed))[None]  # indexed on the host: no one-operation programs
+        lay = jax.tree_util.tree_map(lambda a: np.asarray(a)[0], sample_layouts(params, keys))
     else:
         lay = layout
     if np.shape(lay.centres) != (params.n_grains, 2):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from awj_jax.pytree import replace
 from awj_jax.state import RigidBodies
@@ -119,5 +120,5 @@ def make_bodies(X, V, theta, omega, mass, inertia) -> RigidBodies:
     g = X.shape[0]
     return RigidBodies(X=X, V=jnp.asarray(V, dtype), theta=jnp.asarray(theta, dtype),
                        omega=jnp.asarray(omega, dtype), mass=jnp.asarray(mass, dtype),
-                       inertia=jnp.asarray(inertia, dtype), A=jnp.zeros((g, 2), dtype),
-                       alpha=jnp.zeros((g,), dtype), contact=jnp.zeros((), dtype))
+                       inertia=jnp.asarray(inertia, dtype), A=jax.device_put(np.zeros((g, 2), dtype)),
+                       alpha=jax.device_put(np.zeros((g,), dtype)), contact=jax.device_put(np.zeros((), dtype)))
