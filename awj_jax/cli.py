@@ -179,13 +179,14 @@ def _cmd_run(args) -> int:
         from awj_jax.lattice import check_lattice
 
         check_lattice(scene, strict=True)
-    # JAX loads from here on: the scene and the output path are valid
+    # JAX loads from here on: the scene and the output path are valid. The cache first: importing jax-md
+    # compiles programs too (compile_cache)
     from awj_jax import compile_cache
+
+    compile_cache.enable()
     from awj_jax.cli_commands import analyse as analyse_kerf
     from awj_jax.cli_commands import plot_files
     from awj_jax.simulate import run_scene
-
-    compile_cache.enable()
 
     cutting = bool(scene.grains) or any(b.role == "fluid" for b in scene.blocks)
     analyse = scene.time.snapshots and cutting

@@ -163,11 +163,11 @@ def cmd_montecarlo(args) -> int:
                                    progress=not args.quiet, compile_cache=cache is not None, target=target,
                                    report=say)
     else:
-        # JAX loads from here on
+        # JAX loads from here on, the cache first (compile_cache)
         from awj_jax import compile_cache
-        from awj_jax.montecarlo import monte_carlo as run_mc
 
         compile_cache.enable()
+        from awj_jax.montecarlo import monte_carlo as run_mc
         res = run_mc(scene, seeds, out, batch_size=args.batch, resume=not args.no_resume, progress=not args.quiet,
                      target=target, report=say)
     from awj_jax.montecarlo import METRICS, plot_monte_carlo, read_monte_carlo

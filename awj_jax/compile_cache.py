@@ -5,8 +5,10 @@ the program itself, so a changed scene or code compiles afresh and an unchanged 
 ``AWJ_COMPILE_CACHE=off`` turns it off. Every program is stored, however short its compilation
 (MIN_COMPILE_S): an ``awj run`` compiles a few hundred small programs beside its chunk, and with JAX's
 usual one-second floor they were compiled again on every run (a short ``cutting`` run: 38.5 s the second
-time with the floor, 25.6 s without, the first run 61 s; its cache 1.8 MB). This sets JAX's process-wide
-configuration: the command line calls it, the library never does.
+time with the floor, 25.6 s without, the first run 61 s; its cache 1.8 MB). The command line enables the
+cache before it imports the modules that compile: importing jax-md runs a hundred-odd one-operation
+programs (its predefined rigid shapes), and those compiled before the cache is set were compiled afresh
+on every run. This sets JAX's process-wide configuration: the command line calls it, the library never does.
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ os.environ["AWJ_COMPILE_CACHE"] = "off"
 # node-id prefixes (file, or file::test) of the heavy tier; a whole file where its module fixture is the cost
 HEAVY = (
     "tests/test_montecarlo.py",
+    "tests/test_compile_cache_warm.py",
     "tests/test_montecarlo_dask.py::test_a_worker_killed_mid_task_costs_its_task_and_the_file_is_bitwise_the_in_process_one",
     "tests/test_montecarlo_dask.py::test_the_client_killed_mid_run_then_resumed_is_bitwise_the_in_process_run",
     "tests/test_notebooks.py",

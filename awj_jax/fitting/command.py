@@ -49,12 +49,12 @@ def cmd_fit(args) -> int:
     check_fit(spec, base)
     stem = Path(args.out) if args.out else Path("fits") / spec.name
     existing = claim_outputs(stem, args.overwrite)
-    # JAX loads from here on
+    # JAX loads from here on, the cache first (compile_cache)
     from awj_jax import compile_cache
-    from awj_jax.fitting.report import outputs
-    from awj_jax.fitting.run import run_fit
 
     compile_cache.enable()
+    from awj_jax.fitting.report import outputs
+    from awj_jax.fitting.run import run_fit
     names = outputs(stem)
     before = _stamp(names["hdf5"])
     try:
