@@ -29,9 +29,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from awj_jax.abrasives.geometry import GrainShape, edge_normals
-from awj_jax.abrasives.nodes import fill_grain
+from awj_jax.abrasives.nodes import grain_masses, grain_partition
 
 CLEARANCE = 0.5  # fluid particles start at least this many dx outside a grain's surface
+UNFUSED = "fusion"  # the XLA pass left out of the partition's program (grain_nodes)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,10 +72,15 @@ def grain_nodes(shape: GrainShape, centres, angles, dx: float, origin, rho: floa
         raise ValueError(f"{centres.shape[0]} centres but {angles.shape[0]} angles")
     # in float64 whatever the run's precision (x64 scoped to the fill): a float32 and a float64 build of a
     # scene hold the same nodes
+    # :func:`fill_grain` in its two parts: the partition as one program compiled without fusion (fused, XLA
+    # contracts its products and sums into FMAs and the positions move in the last bit; run eagerly, each
+    # operation compiled a program of its own), the masses eagerly (compiled, unfused too, they differ)
     with jax.enable_x64(True):
-        fill = jax.vmap(lambda c, t: fill_grain(shape, c, t, dx, origin=jnp.asarray(origin, jnp.float64),
-                                                rho=rho))
-        nodes = fill(jnp.asarray(centres, jnp.float64), jnp.asarray(angles, jnp.float64))
+        partition = jax.jit(jax.vmap(lambda c, t: grain_partition(shape, c, t, dx, origin=jnp.asarray(origin,
+                                                                                                   jnp.float64))),
+                            compiler_options={"xla_disable_hlo_passes": UNFUSED})
+        part = partition(centres, angles)
+        nodes = jax.vmap(lambda p: grain_masses(shape, p, rho=rho))(part)
     x_rel = np.asarray(nodes.x, np.float64)
     mass = np.asarray(nodes.mass, np.float64)
     keep = np.asarray(nodes.active)

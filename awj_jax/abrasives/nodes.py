@@ -129,8 +129,17 @@ def fill_grain(shape: GrainShape, centre, theta, dx: float, origin=(0.0, 0.0), r
     quadrature  q: the area partition samples q x q points per lattice cell (static)
 
     Returns GrainNodes with n = S + B^2 slots (S = n_surface_nodes, B = lattice_box_size).
-    The active masses sum to rho * area and their centre of mass is the centroid.
+    The active masses sum to rho * area and their centre of mass is the centroid. Two parts:
+    :func:`grain_partition` (the nodes and the areas of the quadrature) and :func:`grain_masses`.
     """
+    return grain_masses(shape, grain_partition(shape, centre, theta, dx, origin, margin, quadrature), rho)
+
+
+def grain_partition(shape: GrainShape, centre, theta, dx: float, origin=(0.0, 0.0), margin: float = 0.6,
+                    quadrature: int = 8) -> dict:
+    """The geometry half of :func:`fill_grain`: {x_s (S, 2), normal_s (S, 2) surface nodes relative to the
+    centroid and their outward normals, x_i (B^2, 2) interior candidates, inside (B^2,) the kept ones, a_s
+    (S,), a_i (B^2,) the areas the quadrature gives each [m^2]}."""
     dtype = jnp.promote_types(jnp.asarray(centre).dtype, jnp.float32)
     centre = jnp.asarray(centre, dtype=dtype)
     theta = jnp.asarray(theta, dtype=dtype)
@@ -174,6 +183,13 @@ def fill_grain(shape: GrainShape, centre, theta, dx: float, origin=(0.0, 0.0), r
     cell = (dx / q) ** 2
     a_i = jnp.sum(in_poly & inside[:, None], axis=1) * cell  # (B^2,) [m^2]
     a_s = jnp.zeros(n_s, dtype).at[node.reshape(-1)].add(jnp.where(to_surface, cell, 0.0).reshape(-1))
+    return {"x_s": x_s, "normal_s": normal_s, "x_i": x_i, "inside": inside, "a_s": a_s, "a_i": a_i}
+
+
+def grain_masses(shape: GrainShape, part: dict, rho=GARNET_DENSITY) -> GrainNodes:
+    """The mass half of :func:`fill_grain`: node masses from the areas of ``part`` (:func:`grain_partition`)."""
+    x_s, normal_s, x_i, inside, a_s, a_i = (part[k] for k in ("x_s", "normal_s", "x_i", "inside", "a_s", "a_i"))
+    dtype, n_s, n_int = x_s.dtype, x_s.shape[0], x_i.shape[0]
     total = jnp.sum(a_i) + jnp.sum(a_s)  # the quadrature estimate of the area
     m_i = rho * shape.area * a_i / total
     m_s = rho * shape.area * a_s / total
@@ -185,8 +201,6 @@ def fill_grain(shape: GrainShape, centre, theta, dx: float, origin=(0.0, 0.0), r
     a = -jnp.linalg.solve(second, jnp.sum(m[:, None] * r, axis=0))
     m = m * (1.0 + r @ a)
     m = m * (rho * shape.area / jnp.sum(m))
-
-    n_int = b * b
     return GrainNodes(
         x=jnp.concatenate([x_s, x_i], axis=0),
         mass=m,
