@@ -7,11 +7,13 @@ said):
   pulls in), then while ``awj_jax.scene.build`` builds the scene (count, the seconds XLA spent, the
   programs by name);
 * ``chunk``: the chunk's compilation (``rollout.advance``: tracing, lowering to MLIR and the XLA backend
-  compile, from JAX's own duration events), with the first chunk's wall time beside it;
+  compile, from JAX's own duration events), with the first chunk's wall time beside it, and what its
+  program holds (StableHLO lines, functions, while loops, op counts);
 * ``run-cold`` and ``run-warm``: ``awj run SCENE`` itself (``awj_jax.cli.main``), stopped after its first
   chunk, twice, in two fresh processes, on one fresh cache folder: the cache's own counters
   (``/jax/compilation_cache/cache_hits`` and ``cache_misses``, the latter counting programs written),
-  the XLA compilations left, whether the chunk itself was compiled, and the seconds from the process's
+  the XLA compilations with neither a hit nor a write (``compiled_uncached``: compiled before the cache was
+  set), whether the chunk itself was compiled, and the seconds from the process's
   start to the chunk's executable being ready (compiled or loaded from the cache: stepping starts) and to
   the first chunk's end.
 
@@ -53,11 +55,15 @@ class Recorder:
         self.programs = collections.Counter()
         self.by_program = collections.defaultdict(lambda: collections.defaultdict(float))
         self.chunk_ready = None  # time.time() when the chunk's executable was ready (compiled or loaded)
+        self.pending = []  # cache events since the last compile ended: a program's come before its compile ends
+        self.uncached = collections.Counter()  # programs compiled with the cache set but neither loaded nor written
         monitoring.register_event_listener(self._event)
         monitoring.register_event_duration_secs_listener(self._duration)
 
     def _event(self, event, **kw):
         self.events[event] += 1
+        if event in (HITS, MISSES):
+            self.pending.append(event)
 
     def _duration(self, event, seconds, **kw):
         self.events[event] += 1
@@ -67,6 +73,9 @@ class Recorder:
             self.by_program[name][event] += seconds
             if event == COMPILE:
                 self.programs[name] += 1
+                if not self.pending:
+                    self.uncached[name] += 1
+                self.pending = []
                 if name in CHUNK and self.chunk_ready is None:
                     self.chunk_ready = time.time()
 
@@ -100,7 +109,11 @@ class _FirstChunk(BaseException):
 
 
 def _awj_run(args, rec: Recorder, out: dict, t_start: float) -> None:
-    """``awj run SCENE`` as the command line runs it, stopped after the first chunk."""
+    """``awj run SCENE`` as the command line runs it, stopped after the first chunk. The cache is set before
+    ``rollout`` is imported here (to stop the run), as ``awj run`` sets it before its own imports."""
+    from awj_jax import compile_cache
+
+    compile_cache.enable()
     import jax
 
     from awj_jax import rollout
@@ -144,6 +157,8 @@ def child(args) -> dict:
     if run:
         _awj_run(args, rec, out, t_start)
         out["process"] = rec.since({"events": {}, "seconds": {}, "programs": {}})
+        out["process"]["compiled_uncached"] = dict(rec.uncached.most_common(12))
+        out["process"]["written"] = out["process"]["cache_misses"]
         return out
     import jax
 
@@ -177,7 +192,24 @@ def child(args) -> dict:
                           **rec.since(s0), "chunk_trace_s": round(chunk[TRACE], 3),
                           "chunk_lower_s": round(chunk[LOWER], 3), "chunk_backend_compile_s": round(chunk[COMPILE], 3),
                           "chunk_backend_compiles": sum(rec.programs.get(n, 0) for n in CHUNK)}
+    out["chunk_program"] = _anatomy(runner, state, nbrs, scene)
     return out
+
+
+def _anatomy(runner, state, nbrs, scene) -> dict:
+    """What the chunk's program holds: its StableHLO's size, loops, functions and the commonest ops."""
+    import re
+
+    import jax.numpy as jnp
+
+    from awj_jax.rollout import advance
+
+    text = advance.lower(runner.model, runner.params, state, nbrs, runner.chunk_steps,
+                         jnp.asarray(scene.time.t_end, state.time.dtype)).as_text()
+    ops = collections.Counter(re.findall(r"= (?:\"?)([a-z_]+\.[a-z_]+)", text))
+    return {"stablehlo_lines": text.count("\n"), "functions": text.count("func.func"),
+            "while_loops": ops.get("stablehlo.while", 0), "ops": sum(ops.values()),
+            "commonest_ops": dict(ops.most_common(12))}
 
 
 def point(script: str, args, name: str, cache: str) -> dict:
