@@ -179,14 +179,17 @@ def _cmd_run(args) -> int:
         from awj_jax.lattice import check_lattice
 
         check_lattice(scene, strict=True)
-    # JAX loads from here on: the scene and the output path are valid
-    from awj_jax import compile_cache, precision
+    # JAX loads from here on: the scene and the output path are valid. The cache first: importing jax-md
+    # compiles programs too (compile_cache)
+    from awj_jax import compile_cache
+
+    compile_cache.enable()
+    from awj_jax import precision
+
+    precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
     from awj_jax.cli_commands import analyse as analyse_kerf
     from awj_jax.cli_commands import plot_files
     from awj_jax.simulate import run_scene
-
-    compile_cache.enable()
-    precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
 
     cutting = bool(scene.grains) or any(b.role == "fluid" for b in scene.blocks)
     analyse = scene.time.snapshots and cutting

@@ -167,11 +167,13 @@ def cmd_montecarlo(args) -> int:
                                    progress=not args.quiet, compile_cache=cache is not None, target=target,
                                    report=say)
     else:
-        # JAX loads from here on
-        from awj_jax import compile_cache, precision
-        from awj_jax.montecarlo import monte_carlo as run_mc
+        # JAX loads from here on, the cache first (compile_cache)
+        from awj_jax import compile_cache
 
         compile_cache.enable()
+        from awj_jax import precision
+        from awj_jax.montecarlo import monte_carlo as run_mc
+
         precision.switch_on(scene.discretisation.precision)  # once, for the process: the program's choice
         res = run_mc(scene, seeds, out, batch_size=args.batch, resume=not args.no_resume, progress=not args.quiet,
                      target=target, report=say)
