@@ -7,7 +7,7 @@ line and DESIGN notes for the physics.
 it is imported on first use, so that ``import awj_jax`` (the command line) does not load JAX.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {"rollout_fn": ("awj_jax.differentiable", "rollout_fn"),
          "plan_rollout": ("awj_jax.differentiable", "plan_rollout")}
