@@ -135,11 +135,9 @@ def cylinder_study(args, work: Path, overrides: tuple = (), tag: str = "") -> di
             dx = 5.0e-5 / k
             r = cylinder_run(dx, speed, work / f"cylinder{tag and '_' + tag}_{speed:g}_rdx{k:g}.json", overrides)
             if "depth_rebound_mean" not in r:  # a run kept from before the figure existed: from its floor history
-                from awj_jax.crater_metrics import rebound_depth
-                from awj_jax.validation.indenter_impact import REBOUND_WINDOW
+                from awj_jax.validation.indenter_impact import after_rebound
 
-                mean, spread = rebound_depth(r["time"], -np.asarray(r["floor"]), REBOUND_WINDOW * r["time"][-1])
-                r |= {"depth_rebound_mean": mean, "depth_rebound_spread": spread}
+                r |= after_rebound(r["time"], -np.asarray(r["floor"]), r["time"][-1])
             print(f"cylinder{tag and ' ' + tag} {speed:g} m/s, R/dx {k:g}: crater floor at its deepest "
                   f"{r['floor_depth_max'] * 1e6:.3f} "
                   f"um, tip {r['depth_max'] * 1e6:.3f} um (final "

@@ -36,6 +36,14 @@ SAMPLES = 120
 REBOUND_WINDOW = 0.5  # the crater after rebound: the floor's mean over t >= REBOUND_WINDOW t_end
 
 
+def after_rebound(t, depth, t_end: float) -> dict:
+    """The crater after rebound, read the same way for both solvers: {"depth_rebound_mean",
+    "depth_rebound_spread"} [m] of the floor's depth ``depth`` (T,) [m, > 0 down] at the times t (T,) [s]
+    over t >= REBOUND_WINDOW t_end (:func:`awj_jax.crater_metrics.rebound_depth`)."""
+    mean, spread = rebound_depth(t, depth, REBOUND_WINDOW * t_end)
+    return {"depth_rebound_mean": mean, "depth_rebound_spread": spread}
+
+
 def radius(scene) -> float:
     """The cylinder's radius [m]: the largest distance of a polygon vertex from the origin."""
     return float(np.max(np.linalg.norm(np.asarray(scene.grains[0].vertices, np.float64), axis=1)))
@@ -107,9 +115,8 @@ def run_cylinder(dx: float, speed: float, overrides=(), samples: int = SAMPLES) 
     energy = d["kinetic"] + d["internal"] + d["contact"]
     deepest = int(np.argmin(z))
     times = [scene.time.t_end * k / samples for k in range(samples + 1)]
-    rebound_mean, rebound_spread = rebound_depth(times, -np.asarray(f), REBOUND_WINDOW * scene.time.t_end)
     return m.as_dict() | {
-        "depth_rebound_mean": rebound_mean, "depth_rebound_spread": rebound_spread,
+        **after_rebound(times, -np.asarray(f), scene.time.t_end),
         "floor_depth_max": float(-min(f)), "cushion_at_deepest": float(z[deepest] - f[deepest]),
         "dx": dx, "radius_over_dx": r / dx, "speed": float(speed), "time": times,
         "z_tip": z, "v": v, "floor": f, "surface_x": xs.tolist(), "surface_y": ys.tolist(),
@@ -139,8 +146,6 @@ def fem_cylinder(per_radius: float, speed: float, t_end: float | None = None) ->
     mesh = TargetMesh.of(h, half, depth, half, depth, 1.0)
     target, grain = resolve([scene.blocks[0].material, scene.grains[0].material], scene.materials)
     res = run(target, r, speed, mesh, plane_strain=True, density=grain.rho0, settle=1e9, t_max=t_end)
-    mean, spread = rebound_depth(res.history["t"], res.history["depth"], REBOUND_WINDOW * t_end)
-    return res.metrics.as_dict() | {"depth_rebound_mean": mean, "depth_rebound_spread": spread,
-                                    "radius_over_h": per_radius, "h": h, "elements": res.elements, "steps": res.steps,
-                                    "t_end": res.t_end, "energy_error": res.energy_error, "wall_s": res.wall_s,
-                                    "separated": res.separated}
+    return res.metrics.as_dict() | after_rebound(res.history["t"], res.history["depth"], t_end) | {
+        "radius_over_h": per_radius, "h": h, "elements": res.elements, "steps": res.steps, "t_end": res.t_end,
+        "energy_error": res.energy_error, "wall_s": res.wall_s, "separated": res.separated}
