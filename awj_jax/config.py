@@ -133,11 +133,13 @@ class Numerics:
                            "enclosed/periodic flows only)", min=0.0, max=2.0)
     density_diffusion: float = spec(0.0, doc="delta-SPH density diffusion coefficient "
                                     "(Molteni & Colagrossi 2009; 0: off, 0.1 typical)", min=0.0, max=1.0)
-    density_diffusion_form: Literal["molteni", "antuono"] = spec(
+    density_diffusion_form: Literal["molteni", "antuono", "noise"] = spec(
         "molteni", doc="the diffused difference: molteni, 2 (rho_j - rho_i) x_ji / r^2, which a linear density "
         "field leaves nonzero at a free surface (it smooths a bending plate's strain); or antuono (Antuono et "
         "al. 2010), less the renormalised density gradients of both particles, zero for any linear field (one "
-        "more pass over the pairs)")
+        "more pass over the pairs); or noise, Molteni's difference of the residual of the density about its "
+        "linear-exact kernel smoothing, which diffuses the particle-scale checkerboard and barely touches a "
+        "smooth field such as a crater's elastic strain (one more pass over the pairs)")
     density: Literal["continuity", "summation"] = spec(
         "continuity", doc="density from the continuity equation, or by kernel summation "
         "(enclosed/periodic flows; summation is wrong at free surfaces)")

@@ -141,6 +141,7 @@ class Model:
     shifting       compile particle shifting (coefficient Params.numerics.shifting), physics/shifting.py
     density_diffusion  compile Molteni & Colagrossi's density diffusion (Params.numerics.density_diffusion)
     density_diffusion_renormalised  density_diffusion with Antuono's renormalised gradients (density_diffusion_form)
+    density_diffusion_noise  density_diffusion of the particle-scale residual only (density_diffusion_form = noise)
     summation_density  rho_i = sum_j m_j W_ij instead of the continuity equation
     row_block      rows per block of the pair passes (0: all rows at once)
     parking        neighbour-list parking slots for inactive particles (N; 0: none)
@@ -193,6 +194,7 @@ class Model:
     shifting: bool = False
     density_diffusion: bool = False
     density_diffusion_renormalised: bool = False
+    density_diffusion_noise: bool = False
     summation_density: bool = False
     row_block: int = 0
     parking: int = 0

@@ -109,6 +109,7 @@ def build_model(scene: Scene, has_walls: bool, n_particles: int = 0, kinds: Mate
         shifting=n.shifting > 0.0,
         density_diffusion=diffusion,
         density_diffusion_renormalised=diffusion and n.density_diffusion_form == "antuono",
+        density_diffusion_noise=diffusion and n.density_diffusion_form == "noise",
         summation_density=n.density == "summation",
         row_block=resolve_row_block(n.row_block),
         parking=int(n_particles),

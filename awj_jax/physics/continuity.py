@@ -15,7 +15,10 @@ Density diffusion (``model.density_diffusion``), within a material and never int
 * Molteni & Colagrossi (2009): psi_ij = 2 (rho_j - rho_i) (-x_ij . grad_i W_ij) / (r_ij^2 + 0.01 h^2);
 * Antuono et al. (2010) (``model.density_diffusion_renormalised``): psi_ij = -2 (rho_j - rho_i) F_ij
   - (<grad rho>_i + <grad rho>_j) . grad_i W_ij with the renormalised gradients of
-  physics/density_gradient.py (a mirror image's reflected), which vanishes pair by pair for a linear density.
+  physics/density_gradient.py (a mirror image's reflected), which vanishes pair by pair for a linear density;
+* the noise-only form (``model.density_diffusion_noise``): Molteni's psi of the residual r of the density about
+  its linear-exact kernel smoothing (physics/density_noise.py), which diffuses the particle-scale checkerboard
+  and barely touches a smooth field.
 
 psi_ij is antisymmetric and the weight cbar V_i V_j symmetric, so the diffusion moves mass between the
 particles of a material: sum_i V_i d rho_i/dt of the diffusion is zero (plane strain).
@@ -53,11 +56,12 @@ def continuity(model, inp, pairs, refl, st) -> RowRates:
     return RowRates(drho=jnp.sum(st.mj * fv if weight is None else st.mj * weight * fv, axis=1))
 
 
-def molteni_psi(model, pairs, st):
-    """psi_ij (B, K) of Molteni & Colagrossi: 2 (rho_j - rho_i) (-x_ij . grad_i W_ij) / (r_ij^2 + 0.01 h^2), with
-    x_ij . grad_i W_ij = F_ij r_ij^2."""
+def molteni_psi(model, pairs, difference):
+    """psi_ij (B, K) of Molteni & Colagrossi: 2 (a_j - a_i) (-x_ij . grad_i W_ij) / (r_ij^2 + 0.01 h^2), with
+    x_ij . grad_i W_ij = F_ij r_ij^2; difference (B, K) = a_j - a_i of the diffused field (the density, or its
+    particle-scale residual)."""
     h = model.h
-    return 2.0 * (st.rhoj - st.rhoi) * (-pairs.f * pairs.r2) / (pairs.r2 + 0.01 * h * h)
+    return 2.0 * difference * (-pairs.f * pairs.r2) / (pairs.r2 + 0.01 * h * h)
 
 
 def antuono_psi(inp, pairs, refl, st):
@@ -72,8 +76,14 @@ def antuono_psi(inp, pairs, refl, st):
 
 def density_diffusion(model, inp, pairs, refl, st) -> RowRates:
     """delta h sum_j cbar_ij V_j psi_ij, (B,) (module docstring): Antuono's psi where the inputs carry the
-    renormalised gradient, Molteni's otherwise; zero across an interface and towards a grain's nodes."""
-    psi = molteni_psi(model, pairs, st) if inp.rho_grad is None else antuono_psi(inp, pairs, refl, st)
+    renormalised gradient, Molteni's of the residual where they carry the particle-scale residual, Molteni's
+    otherwise; zero across an interface and towards a grain's nodes."""
+    if inp.rho_grad is not None:
+        psi = antuono_psi(inp, pairs, refl, st)
+    elif inp.rho_noise is not None:
+        psi = molteni_psi(model, pairs, pairs.gather(inp.rho_noise) - pairs.own(inp.rho_noise)[:, None])
+    else:
+        psi = molteni_psi(model, pairs, st.rhoj - st.rhoi)
     if model.interfaces:
         psi = jnp.where(st.same, psi, 0.0)  # never diffuse density across a material interface
     if model.rigid:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from awj_jax.physics import av_reconstruction, density_gradient, force_correction, gradients
+from awj_jax.physics import av_reconstruction, density_gradient, density_noise, force_correction, gradients
 from awj_jax.physics import balsara as balsara_lib
 from awj_jax.physics import contact as contact_lib
 from awj_jax.physics import damage as damage_lib
@@ -107,6 +107,8 @@ def rates(model, params, parts, idx, accel=None):
         inp = replace(inp, vgrad=av_reconstruction.velocity_gradient(model, inp, parts, idx, pairs_of))
     if model.density_diffusion_renormalised:  # (set only with density_diffusion)
         inp = replace(inp, rho_grad=density_gradient.density_gradient(model, inp, parts, idx, pairs_of))
+    if model.density_diffusion_noise:  # (set only with density_diffusion)
+        inp = replace(inp, rho_noise=density_noise.density_noise(model, inp, parts, idx, pairs_of))
     minv = None
     if model.solids and model.solid_force_correction:  # Bonet & Lok: the moments before the force pass
         minv = force_correction.inverse_moments(model, inp, parts, idx, pairs_of)

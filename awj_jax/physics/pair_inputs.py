@@ -63,6 +63,8 @@ class PairInputs:
       delta    () density-diffusion coefficient (density_diffusion)
       rho_grad (N, 2) renormalised density gradient [kg/m^4] of Antuono's density diffusion
                (density_diffusion with density_diffusion_renormalised)
+      rho_noise (N,) residual of the density about its linear-exact smoothing [kg/m^3] of the noise-only
+               density diffusion (density_diffusion with density_diffusion_noise)
       rigid, fluid, rows  (N,) bool: rigid nodes, fluid partners of nodes, rows the pass evaluates (rigid)
     """
 
@@ -92,6 +94,7 @@ class PairInputs:
     vgrad: Array | None = None
     delta: Array | None = None
     rho_grad: Array | None = None
+    rho_noise: Array | None = None
     rigid: Array | None = None
     fluid: Array | None = None
     rows: Array | None = None
