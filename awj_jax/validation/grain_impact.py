@@ -19,11 +19,14 @@ velocity), each at three resolutions. Reported per run:
 
 * crater depth: the deepest the grain's tip reached below the initial
   surface (the crater at its deepest, while the grain is in it);
-* residual crater depth: the lowest point of the surface profile after
-  the grain has gone (failed particles excluded, awj_jax.profile; columns
-  2 dx wide within one grain side of the point of deepest penetration).
-  It is the less robust figure at these resolutions: a 2 dx column at the
-  bottom of a narrow V also holds particles of its walls;
+* residual crater depth: the kerf's depth after the grain has gone, by the
+  kerf's own rule (awj_jax.kerf_history: one column per lattice column of
+  the target, the intact target joined to the held body), over the columns
+  within one grain side of the point of deepest penetration. A dent narrower
+  than a column pair is read at its floor, and failed particles are
+  removed material;
+* failed particles and the removed target mass (detached, eroded and out of
+  the box: awj_jax.erosion's rule) at the end;
 * rebound speed, rebound angle (from the target surface, the source paper's
   alpha_r), spin, and whether the grain had left the target (no contact
   energy) at the end;
@@ -43,8 +46,9 @@ import math
 import numpy as np
 
 from awj_jax.config import load_scene
+from awj_jax.kerf_history import connected_mask, target_grid, target_mask, target_masses
 from awj_jax.materials import resolve
-from awj_jax.profile import crater_depth
+from awj_jax.profile import surface_profile
 from awj_jax.scene_grains import grain_shape
 from awj_jax.simulate import prepare
 from awj_jax.validation import Case, CaseResult, joined_diagnostics, run_in_pieces
@@ -57,6 +61,23 @@ def _target_surface(built) -> float:
     p = built.particles
     y = np.asarray(p.x, np.float64)[:, 1][np.asarray(p.body) < 0] + built.origin[1]
     return float(y.max()) + 0.5 * built.model.dx
+
+
+def _snapshot(built, p) -> dict:
+    """The fields of a run file's snapshot that the kerf's rule reads (awj_jax.kerf_history), of particles p
+    (positions relative to the build's origin, as the profile's columns)."""
+    snap = {"x": np.asarray(p.x, np.float64), "mat": np.asarray(p.mat), "wall": np.asarray(p.wall),
+            "body": np.asarray(p.body), "active": np.asarray(p.active), "mass": np.asarray(p.mass, np.float64),
+            "clamped": np.asarray(p.clamped)}
+    if p.solid is not None:
+        snap["failed"] = np.asarray(p.solid.failed)
+    return snap
+
+
+def _target(built, p) -> np.ndarray:
+    """(N,) bool: the target particles (solid material, not wall, clamp or grain node)."""
+    solid = np.asarray(built.model.kinds.solid, bool)
+    return target_mask(_snapshot(built, p), solid)
 
 
 def _tip_height(scene, built, bodies) -> float:
@@ -74,6 +95,7 @@ def _impact(scene, samples=SAMPLES):
     built = prep.built
     state, nbrs = prep.start()
     surface0 = _target_surface(built)
+    columns, _ = target_grid(_snapshot(built, state.particles), _target(built, state.particles), built.model.dx)
     deepest = surface0 - _tip_height(scene, built, state.bodies)
     x_impact = float(np.asarray(state.bodies.X)[0, 0]) + built.origin[0]
     pieces = []
@@ -87,15 +109,15 @@ def _impact(scene, samples=SAMPLES):
     d = joined_diagnostics(pieces)
     steps, wall = sum(r.steps for r in pieces), sum(r.wall_s for r in pieces)
     p = state.particles
-    use = (np.asarray(p.body) < 0) & np.asarray(p.active) & ~np.asarray(p.clamped)
-    if p.solid is not None:
-        use &= ~np.asarray(p.solid.failed)
-    x = np.asarray(p.x, np.float64) + np.asarray(built.origin)
-    dx = scene.discretisation.dx
-    # columns 2 dx wide within one grain side of where the grain went deepest, away from the free edges
+    snap, target = _snapshot(built, p), _target(built, p)
+    dx = built.model.dx
+    # the kerf's profile (lattice columns, the connected intact target) within one grain side of where the
+    # grain went deepest, away from the free edges
+    _, top = surface_profile(snap["x"], connected_mask(snap, target, dx), columns, dx)
     reach = float(grain_shape(scene.grains[0]).edge_lengths[0])
-    n_col = int(np.ceil(reach / (2.0 * dx)))
-    edges = x_impact + 2.0 * dx * np.arange(-n_col, n_col + 1)
+    centres = 0.5 * (columns[:-1] + columns[1:]) + built.origin[0]
+    near = np.abs(centres - x_impact) <= reach
+    _, detached, eroded, outflow = target_masses(snap, target, connected_mask(snap, target, dx))
     V = np.asarray(state.bodies.V, np.float64)[0]
     energy = d["kinetic"] + d["internal"] + d["contact"]
     # particles that left the domain keep the velocity and energy they left with (they are no longer
@@ -105,7 +127,8 @@ def _impact(scene, samples=SAMPLES):
     v_out = np.asarray(p.v, np.float64)[gone]
     e_out = float(np.sum(0.5 * m_out * np.sum(v_out**2, axis=1) + m_out * np.asarray(p.e, np.float64)[gone]))
     return {
-        "crater_depth": crater_depth(x, use, edges, dx, surface0),
+        "crater_depth": float(surface0 - (np.nanmin(top[near]) + built.origin[1])),
+        "removed_mass": detached + eroded + outflow,
         "tip_penetration": deepest,
         "rebound_speed": float(np.hypot(*V)),
         "rebound_angle_deg": float(math.degrees(math.atan2(V[1], abs(V[0])))),
@@ -147,7 +170,7 @@ def run_quasistatic(overrides=()) -> CaseResult:
 
 
 RUN_KEYS = ("rebound_speed", "rebound_angle_deg", "spin", "separated", "energy_drift", "energy_outflow",
-            "energy_closure_end", "n_failed", "n_outflow")
+            "energy_closure_end", "n_failed", "n_outflow", "removed_mass")
 
 
 def run_tc4_impact(dx: float, incidence_deg: float, overrides=()) -> dict:
