@@ -491,7 +491,8 @@ def test_fit_overwrite_claims_the_files_of_an_earlier_fit(fit_files, tmp_path):
 
 class _StandInProblem(NoEnsemble):
     """A FitProblem of one parameter whose loss is a quadratic in u (no rollout, nothing compiled): the real
-    fit loop, report and command run around it. ``signal``: sent to this process in the second gradient."""
+    fit loop, report and command run around it. ``signal``: raised in this thread in the second gradient, so that
+    it is handled there and then, inside the fit loop."""
 
     def __init__(self, spec, base, signal=None):
         from types import SimpleNamespace
@@ -509,11 +510,11 @@ class _StandInProblem(NoEnsemble):
         self.calls = 0
 
     def value_and_grad(self, u):
-        import os
+        import signal
 
         self.calls += 1
         if self.calls == 2 and self.signal is not None:
-            os.kill(os.getpid(), self.signal)
+            signal.raise_signal(self.signal)
         return float(np.sum(np.square(u)) + 1.0), 2.0 * np.asarray(u)
 
     def value(self, u):
@@ -556,16 +557,30 @@ def test_a_second_fit_is_refused_and_overwrite_replaces_it(fit_files, tmp_path, 
 def test_sigterm_during_a_fit_exits_143_with_the_result_so_far(fit_files, tmp_path, monkeypatch, capsys):
     """SIGTERM in the fit loop (here in the second gradient evaluation of a stand-in problem: the real loop,
     optimiser and report) ends `awj fit` with 143, as `awj run` and `awj montecarlo`, after writing the result
-    so far; Ctrl-C stays 130."""
+    so far; Ctrl-C stays 130.
+
+    SIGINT is a KeyboardInterrupt here whatever this process inherited, as a user's Ctrl-C is: a test run started
+    in the background of a non-interactive shell inherits an ignored SIGINT, Python then installs no handler, and
+    the fit ran on to exit 0."""
     import signal
 
-    for sig, code in ((signal.SIGTERM, 143), (signal.SIGINT, 130)):
-        _stand_in(monkeypatch, sig)
-        out = tmp_path / f"stopped{code}"
-        rc = main(["fit", str(fit_files / "fit.toml"), "--out", str(out), "--quiet", "--no-plots"])
-        err = capsys.readouterr().err
-        assert rc == code, err
-        assert len(err.strip().splitlines()) == 1 and "fit stopped after" in err and "Traceback" not in err
-        assert ("terminated" if code == 143 else "interrupted") in err
-        assert json.loads(out.with_suffix(".json").read_text())["stopped"] == "interrupted"
-        assert not out.with_name(out.name + "_history.partial.json").exists()
+    term = signal.getsignal(signal.SIGTERM)
+    ctrl_c = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        for sig, code in ((signal.SIGTERM, 143), (signal.SIGINT, 130)):
+            _stopped_fit(sig, code, fit_files, tmp_path, monkeypatch, capsys)
+    finally:
+        signal.signal(signal.SIGINT, ctrl_c)
+    assert signal.getsignal(signal.SIGTERM) is term  # main put the test process's handler back
+
+
+def _stopped_fit(sig, code, fit_files, tmp_path, monkeypatch, capsys):
+    _stand_in(monkeypatch, sig)
+    out = tmp_path / f"stopped{code}"
+    rc = main(["fit", str(fit_files / "fit.toml"), "--out", str(out), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err
+    assert rc == code, err
+    assert len(err.strip().splitlines()) == 1 and "fit stopped after" in err and "Traceback" not in err
+    assert ("terminated" if code == 143 else "interrupted") in err
+    assert json.loads(out.with_suffix(".json").read_text())["stopped"] == "interrupted"
+    assert not out.with_name(out.name + "_history.partial.json").exists()
