@@ -13,7 +13,8 @@ R/dx = 8, 12, 16 and 150, 400 m/s, and the same block in plane-strain finite ele
 finest run against the finite elements' Richardson value (else their finest) with the verification case's
 tolerances (``comparison``). ``--probe NAME KEY=VALUE ...`` runs only the studies of ``--what`` again with
 other scene settings (e.g. numerics) and writes them to ``cylinder.probes.NAME`` (with its own comparison)
-and ``triangle.probes.NAME``.
+and ``triangle.probes.NAME``; its settings are read into the studies' scenes first, as ``awj run --set`` reads
+them, so that a bad key or value is a one-line error before any run starts.
 
 Each run is its own process, kept in ``--work`` (a rerun runs only what is missing). Writes
 ``benchmarks/results/crater.json`` (the entries run now replace theirs, the others are kept) with the
@@ -41,6 +42,7 @@ from machine import machine_info  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results" / "crater.json"
 DX_OF = {16: 7.2e-6, 24: 4.8e-6, 32: 3.6e-6, 48: 2.4e-6}  # the scene's dx at each nominal s/dx
 FIGURES = ("crater_depth_m", "residual_crater_depth_m", "rebound_speed", "spin")
+SCENES = {"triangle": "grain-impact-tc4", "cylinder": "cylinder-impact-tc4-fem"}  # the scene of each SPH study
 
 
 def one_run(dx: float, deg: float, path: Path, overrides: tuple = ()) -> dict:
@@ -104,7 +106,7 @@ def triangle_study(args, work: Path, overrides: tuple = (), tag: str = "", level
     """The ``triangle`` entry: grain-impact-tc4 at each s/dx and incidence, with the scene ``overrides`` (a
     numerics probe, cached under its ``tag``)."""
     levels = sorted(levels or args.side_over_dx)  # coarsest first: a run cut short leaves the cheap ones done
-    triangle = {"scene": "grain-impact-tc4", "precision": "float32", "overrides": list(overrides), "incidences": {}}
+    triangle = {"scene": SCENES["triangle"], "precision": "float32", "overrides": list(overrides), "incidences": {}}
     for deg in args.angles:
         runs = []
         for k in levels:
@@ -128,7 +130,7 @@ SPH_FIGURES = CYLINDER_FIGURES + ("floor_depth_max", "cushion_at_deepest")
 def cylinder_study(args, work: Path, overrides: tuple = (), tag: str = "") -> dict:
     """The SPH half of the ``cylinder`` entry: cylinder-impact-tc4-fem at each R/dx and speed, with the scene
     ``overrides`` (a numerics probe, cached under its ``tag``)."""
-    out = {"scene": "cylinder-impact-tc4-fem", "precision": "float32", "overrides": list(overrides), "speeds": {}}
+    out = {"scene": SCENES["cylinder"], "precision": "float32", "overrides": list(overrides), "speeds": {}}
     for speed in args.cylinder_speeds:
         runs = []
         for k in sorted(args.radius_over_dx):
@@ -216,6 +218,26 @@ def comparison(sph: dict, fem: dict, block_width: float = 4.0e-4) -> dict:
     return out
 
 
+def check_probe(probe: list[str], what) -> tuple[str, tuple[str, ...]]:
+    """(NAME, the KEY=VALUE overrides) of ``--probe NAME KEY=VALUE ...``, each override read into the scene of
+    each SPH study of ``what`` as ``awj run --set`` reads it (:func:`awj_jax.config.load_scene`): a bad NAME or
+    override is a one-line ConfigError before any run starts."""
+    from awj_jax.config import load_scene
+    from awj_jax.output_policy import safe_name
+    from awj_jax.schema import ConfigError
+
+    name, overrides = probe[0], tuple(probe[1:])
+    if "=" in name:
+        raise ConfigError(f"--probe {name!r}: the first argument is the probe's NAME, then its KEY=VALUE settings")
+    safe_name(name, "--probe NAME")  # it names the cached runs' files
+    for study in (s for s in SCENES if s in what):
+        try:
+            load_scene(SCENES[study], overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"--probe {name}: scene {SCENES[study]}: {exc}") from None
+    return name, overrides
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--what", nargs="+", default=["triangle", "cylinder", "fem"],
@@ -232,6 +254,14 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default="runs/crater")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
+    if args.probe:
+        from awj_jax.schema import ConfigError
+
+        try:
+            probe = check_probe(args.probe, args.what)
+        except ConfigError as exc:
+            print(f"crater.py: {exc}", file=sys.stderr)
+            return 2
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     out = Path(args.out)
@@ -244,7 +274,7 @@ def main(argv=None) -> int:
     if "fem" in args.what and not args.probe:
         doc.setdefault("cylinder", {})["fem_same_block"] = fem_study(args, work)
     if args.probe:
-        name, overrides = args.probe[0], tuple(args.probe[1:])
+        name, overrides = probe
         if "cylinder" in args.what:
             doc.setdefault("cylinder", {}).setdefault("probes", {})[name] = cylinder_study(args, work, overrides, name)
         if "triangle" in args.what:
