@@ -190,13 +190,23 @@ COMPARED = (("depth_max", "floor_depth_max", "depth_max", 0.05),
             ("indenter_tip", "depth_max", "depth_max", None))
 
 
-def comparison(sph: dict, fem: dict, block_width: float = 4.0e-4) -> dict:
+def block_width() -> float:
+    """The width [m] of the ``cylinder-impact-tc4-fem`` target block (its first block, the one the finite
+    elements mesh: :func:`awj_jax.validation.indenter_impact.fem_cylinder`)."""
+    from awj_jax.config import load_scene
+
+    (x0, _), (x1, _) = load_scene(SCENES["cylinder"])[0].blocks[0].bounds
+    return float(x1 - x0)
+
+
+def comparison(sph: dict, fem: dict) -> dict:
     """SPH's finest run against the finite elements' finest (or extrapolated, where defined) per metric, with
     the issue's tolerances (depth and restitution 5 %, diameter and pile-up 10 %). A finite-element diameter
-    as wide as the block (the surface stays below y = 0 out to the clamp) is no crater rim, and its pile-up is
-    the clamped corner's 0: neither is compared then."""
+    as wide as the scene's target block (the surface stays below y = 0 out to the clamp) is no crater rim, and
+    its pile-up is the clamped corner's 0: neither is compared then."""
     import math
 
+    width = block_width()
     out = {}
     for speed, rec in sph["speeds"].items():
         if speed not in fem["speeds"]:
@@ -208,7 +218,7 @@ def comparison(sph: dict, fem: dict, block_width: float = 4.0e-4) -> dict:
                 continue
             ext = f_rec["studies"][f_key].get("finest_three", {}).get("extrapolated", math.nan)
             ref = ext if ext is not None and math.isfinite(ext) else f_rec["runs"][0][f_key]
-            if f_key in ("diameter", "pile_up") and f_rec["runs"][0]["diameter"] >= 0.999 * block_width:
+            if f_key in ("diameter", "pile_up") and f_rec["runs"][0]["diameter"] >= 0.999 * width:
                 ref = math.nan  # the surface stays below y = 0 out to the clamp: no rim, no lip
             got = rec["runs"][0][s_key]
             err = (got - ref) / abs(ref) if ref and math.isfinite(ref) else math.nan

@@ -49,3 +49,21 @@ def test_good_probe_settings_are_read_into_both_scenes():
     assert crater.check_probe(["taylor", 'numerics.av_switch="reconstruction"', "numerics.density_diffusion=0.1"],
                               ["triangle", "cylinder"]) == (
         "taylor", ('numerics.av_switch="reconstruction"', "numerics.density_diffusion=0.1"))
+
+
+def test_the_comparison_reads_the_block_width_from_the_scene_and_gives_the_recorded_figures():
+    """The scene's target block is 400 um wide (the width below which a finite-element diameter is a rim), and
+    the comparison recomputed from the recorded SPH and finite-element studies is the one recorded, probes
+    included (at 150 m/s the finite elements' surface stays below y = 0 out to the clamp: no rim compared)."""
+    import json
+    import math
+
+    assert crater.block_width() == 4.0e-4
+    doc = json.loads(crater.RESULTS.read_text())["cylinder"]
+    fem = doc["fem_same_block"]
+    pairs = [(doc["sph"], doc["comparison"])] + [(p, p["comparison"]) for p in doc["probes"].values()]
+    assert len(pairs) == 3
+    for sph, recorded in pairs:  # as JSON: the NaN of an uncompared figure equals itself there
+        assert json.dumps(crater.comparison(sph, fem), sort_keys=True) == json.dumps(recorded, sort_keys=True)
+    assert math.isnan(doc["comparison"]["150"]["diameter"]["fem_reference"])
+    assert math.isfinite(doc["comparison"]["400"]["diameter"]["fem_reference"])
