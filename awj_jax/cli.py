@@ -261,6 +261,27 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _deprecations_on_stderr(prog: str) -> None:
+    """Within a ``warnings.catch_warnings()``: each AwjDeprecationWarning (an old scene key, in a file or
+    ``--set``) shown once per command, as one line on stderr; Python's default filters would hide it. Other
+    warnings are shown as before."""
+    import warnings
+
+    from awj_jax.errors import AwjDeprecationWarning
+
+    warnings.simplefilter("always", AwjDeprecationWarning)  # the command's own once, below, not the process's
+    shown, seen = warnings.showwarning, set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, AwjDeprecationWarning):
+            return shown(message, category, filename, lineno, file, line)
+        if str(message) not in seen:
+            seen.add(str(message))
+            print(f"{prog}: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
 def main(argv=None) -> int:
     """The ``awj`` command. Exit codes: 0 done, 1 a validation case failed, 2 bad input (one line naming the
     field or file, or a checkpoint that does not fit), 3 a numerical blow-up or guard (with its report),
@@ -279,11 +300,15 @@ def main(argv=None) -> int:
     except ValueError:  # not the main thread
         pass
     try:
+        import warnings
+
         from awj_jax import cli_commands as c
 
         cmds = {"run": _cmd_run, "scenes": _cmd_scenes, "validate": c.cmd_validate, "plot": c.cmd_plot,
                 "kerf": c.cmd_kerf, "montecarlo": c.cmd_montecarlo, "fit": _cmd_fit}
-        return cmds[args.command](args)
+        with warnings.catch_warnings():  # the filters and showwarning as they were once the command is done
+            _deprecations_on_stderr(prog)
+            return cmds[args.command](args)
     except ConfigError as exc:
         print(f"{prog}: {exc}" if type(exc).__name__ == "GuardError" else f"{prog}: configuration error: {exc}",
               file=sys.stderr)

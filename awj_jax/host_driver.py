@@ -22,6 +22,7 @@ import warnings
 
 import numpy as np
 
+from awj_jax.errors import AwjDeprecationWarning
 from awj_jax.nonfinite import nonfinite_report
 
 
@@ -159,7 +160,7 @@ def stops_argument(stops, guards):
     if guards is None:
         return stops
     warnings.warn("the keyword guards= is deprecated: use stops= (awj_jax.host_driver.RunStops)",
-                  DeprecationWarning, stacklevel=3)
+                  AwjDeprecationWarning, stacklevel=3)
     if stops is not None:
         raise TypeError("give stops= or the deprecated guards=, not both")
     return guards
@@ -174,7 +175,7 @@ def deprecated_name(module: str, name: str, namespace: dict):
     if name in DEPRECATED:
         new = DEPRECATED[name]
         warnings.warn(f"{module}.{name} is deprecated: use {module}.{new} (the run-time stops; awj_jax.guards "
-                      "holds the pre-run checks)", DeprecationWarning, stacklevel=3)
+                      "holds the pre-run checks)", AwjDeprecationWarning, stacklevel=3)
         return namespace[new]
     raise AttributeError(f"module {module!r} has no attribute {name!r}")
 

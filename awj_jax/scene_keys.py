@@ -4,13 +4,14 @@ applies both functions before a scene is checked).
 :data:`RENAMED_KEYS` maps (table, old key) to the new key: ``domain.symmetry_x`` / ``domain.symmetry_y`` are
 ``domain.mirror_x`` / ``domain.mirror_y`` (the model's ``mirror_x`` / ``mirror_y``). An old key in a scene file
 (:func:`renamed_keys`) or a ``--set`` override (:func:`renamed_override`) is read as the new one, with a
-one-line DeprecationWarning naming both.
+one-line DeprecationWarning (:class:`~awj_jax.errors.AwjDeprecationWarning`, which ``awj`` prints) naming both.
 """
 
 from __future__ import annotations
 
 import warnings
 
+from awj_jax.errors import AwjDeprecationWarning
 from awj_jax.schema import ConfigError
 
 # (table, old key) -> new key
@@ -19,7 +20,7 @@ RENAMED_KEYS = {("domain", "symmetry_x"): "mirror_x", ("domain", "symmetry_y"): 
 
 def _deprecated_key(table: str, old: str, new: str) -> None:
     warnings.warn(f"scene key {table}.{old} is deprecated: write {table}.{new} (the same setting)",
-                  DeprecationWarning, stacklevel=4)
+                  AwjDeprecationWarning, stacklevel=4)
 
 
 def renamed_keys(data: dict) -> dict:

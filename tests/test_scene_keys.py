@@ -49,3 +49,28 @@ def test_old_mirror_keys_read_with_a_warning_and_build_the_same_scene():
     with pytest.raises(ConfigError, match="domain.symmetry_y and domain.mirror_y are one setting"):
         parse_scene(new.replace("mirror_y = true", "mirror_y = true\nsymmetry_y = true"))
 
+
+
+def test_awj_shows_each_old_key_once_as_one_line_on_stderr(tmp_path, capsys):
+    """Python's default filters hide a DeprecationWarning raised outside __main__ (as ignored here): `awj run`
+    shows the old keys' warnings itself, each once (the file's symmetry_y and the --set one are one warning), one
+    line each, before the run is refused for its --out (so nothing runs); the filters are as they were after."""
+    import warnings
+
+    from awj_jax.cli import main
+
+    scene = tmp_path / "old.toml"
+    scene.write_text(scene_text("taylor-bar-cu-146").replace("mirror_y = true", "symmetry_y = true"))
+    (tmp_path / "notes.h5").write_text("the user's notes")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        before = list(warnings.filters)
+        rc = main(["run", str(scene), "--set", "domain.symmetry_y=true", "--set", "domain.symmetry_x=true",
+                   "--out", str(tmp_path / "notes.h5")])
+        assert warnings.filters == before
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(lines) == 3, lines
+    assert lines[:2] == [
+        "awj run: warning: scene key domain.symmetry_y is deprecated: write domain.mirror_y (the same setting)",
+        "awj run: warning: scene key domain.symmetry_x is deprecated: write domain.mirror_x (the same setting)"]
+    assert "notes.h5" in lines[2] and "warning" not in lines[2]
