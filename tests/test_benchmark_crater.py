@@ -62,7 +62,7 @@ def test_the_comparison_reads_the_block_width_from_the_scene_and_gives_the_recor
     doc = json.loads(crater.RESULTS.read_text())["cylinder"]
     fem = doc["fem_same_block"]
     pairs = [(doc["sph"], doc["comparison"])] + [(p, p["comparison"]) for p in doc["probes"].values()]
-    assert len(pairs) == 3
+    assert len(pairs) >= 3  # the main study and at least the taylor and recon probes
     for sph, recorded in pairs:  # as JSON: the NaN of an uncompared figure equals itself there
         assert json.dumps(crater.comparison(sph, fem), sort_keys=True) == json.dumps(recorded, sort_keys=True)
     assert math.isnan(doc["comparison"]["150"]["diameter"]["fem_reference"])
