@@ -45,12 +45,20 @@ def density_gradient(model, inp, parts, idx, pairs_of):
     return jnp.where(parts.moving[:, None], g, 0.0)
 
 
-def gradient_terms(model, inp, pairs):
-    """Row sums (gx, gy, mxx, mxy, myx, myy), each (B,): sum_j V_j (rho_j - rho_i) grad_i W_ij and the
-    correction moments of one block (mirror images carry their particle's density)."""
+def diffusion_areas(model, inp, pairs):
+    """(B, K) areas V_j of the density diffusion's partners in one block: the row's own material, never a
+    grain's nodes (the partners of this pre-pass and of physics/density_noise.py)."""
     vol = own_material_areas(model, inp, pairs)
     if model.rigid:
         vol = jnp.where(pairs.gather(inp.rigid), 0.0, vol)  # the diffusion never reaches a grain's nodes
-    drho = pairs.gather(inp.rho) - pairs.own(inp.rho)[:, None]
+    return vol
+
+
+def gradient_terms(model, inp, pairs, vol=None, drho=None):
+    """Row sums (gx, gy, mxx, mxy, myx, myy), each (B,): sum_j V_j (rho_j - rho_i) grad_i W_ij and the
+    correction moments of one block (mirror images carry their particle's density). vol, drho (B, K): the
+    partners' areas (:func:`diffusion_areas`) and rho_j - rho_i, if the caller has them."""
+    vol = diffusion_areas(model, inp, pairs) if vol is None else vol
+    drho = pairs.gather(inp.rho) - pairs.own(inp.rho)[:, None] if drho is None else drho
     w = vol * drho * pairs.f
     return (jnp.sum(w * pairs.dx, axis=1), jnp.sum(w * pairs.dy, axis=1), *gradients.moment_sums(vol, pairs))

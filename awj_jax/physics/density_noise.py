@@ -1,11 +1,9 @@
 """The particle-scale density mode: the pre-pass of the noise-only density diffusion.
 
 Molteni & Colagrossi's diffusion (physics/continuity.py) acts on the density itself, as a Laplacian
-delta h c lap(rho). In a fluid that is harmless. In a solid the continuity density carries the elastic
-volumetric strain, and smoothing that strain field under a crater moves mass out of the compressed zone.
-After unloading the crater's floor is left in tension and its surroundings in compression, and the dent
-springs back (docs/validation.md, the probes of ``grain-impact-tc4``). Antuono's form removes only the
-linear part of the field, so it does the same to the curved strain field of a crater.
+delta h c lap(rho). In a solid the continuity density carries the elastic volumetric strain, so that form
+also smooths a physical strain field, and at a free surface it diffuses even a linear gradient at O(h).
+Antuono's form (physics/density_gradient.py) removes the linear part.
 
 This form diffuses only what a linear-exact kernel smoothing does not explain, the residual
 
@@ -32,9 +30,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from awj_jax.physics import gradients
-from awj_jax.physics.density_gradient import gradient_terms
+from awj_jax.physics.density_gradient import diffusion_areas, gradient_terms
 from awj_jax.physics.mirrors import pair_pass
-from awj_jax.physics.pair_state import own_material_areas
 
 
 def density_noise(model, inp, parts, idx, pairs_of):
@@ -57,11 +54,9 @@ def density_noise(model, inp, parts, idx, pairs_of):
 def noise_terms(model, inp, pairs):
     """Row sums of one block: the six of :func:`~awj_jax.physics.density_gradient.gradient_terms`, then
     sum_j V_j W_ij, sum_j V_j (rho_j - rho_i) W_ij and sum_j V_j x_ji W_ij (two components), each (B,)."""
-    vol = own_material_areas(model, inp, pairs)
-    if model.rigid:
-        vol = jnp.where(pairs.gather(inp.rigid), 0.0, vol)
-    w = vol * model.kernel_fn.w(pairs.r2, model.h)
+    vol = diffusion_areas(model, inp, pairs)
     drho = pairs.gather(inp.rho) - pairs.own(inp.rho)[:, None]
+    w = vol * model.kernel_fn.w(pairs.r2, model.h)
     # x_ji = x_j - x_i = -(dx, dy)
-    return (*gradient_terms(model, inp, pairs), jnp.sum(w, axis=1), jnp.sum(w * drho, axis=1),
+    return (*gradient_terms(model, inp, pairs, vol, drho), jnp.sum(w, axis=1), jnp.sum(w * drho, axis=1),
             -jnp.sum(w * pairs.dx, axis=1), -jnp.sum(w * pairs.dy, axis=1))

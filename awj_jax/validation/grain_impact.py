@@ -74,10 +74,9 @@ def _snapshot(built, p) -> dict:
     return snap
 
 
-def _target(built, p) -> np.ndarray:
-    """(N,) bool: the target particles (solid material, not wall, clamp or grain node)."""
-    solid = np.asarray(built.model.kinds.solid, bool)
-    return target_mask(_snapshot(built, p), solid)
+def _target(built, snap: dict) -> np.ndarray:
+    """(N,) bool: the target particles of a :func:`_snapshot` (solid material, not wall, clamp or grain node)."""
+    return target_mask(snap, np.asarray(built.model.kinds.solid, bool))
 
 
 def _tip_height(scene, built, bodies) -> float:
@@ -95,7 +94,8 @@ def _impact(scene, samples=SAMPLES):
     built = prep.built
     state, nbrs = prep.start()
     surface0 = _target_surface(built)
-    columns, _ = target_grid(_snapshot(built, state.particles), _target(built, state.particles), built.model.dx)
+    snap0 = _snapshot(built, state.particles)
+    columns, _ = target_grid(snap0, _target(built, snap0), built.model.dx)
     deepest = surface0 - _tip_height(scene, built, state.bodies)
     x_impact = float(np.asarray(state.bodies.X)[0, 0]) + built.origin[0]
     pieces = []
@@ -109,15 +109,17 @@ def _impact(scene, samples=SAMPLES):
     d = joined_diagnostics(pieces)
     steps, wall = sum(r.steps for r in pieces), sum(r.wall_s for r in pieces)
     p = state.particles
-    snap, target = _snapshot(built, p), _target(built, p)
+    snap = _snapshot(built, p)
+    target = _target(built, snap)
     dx = built.model.dx
+    joined = connected_mask(snap, target, dx)
     # the kerf's profile (lattice columns, the connected intact target) within one grain side of where the
     # grain went deepest, away from the free edges
-    _, top = surface_profile(snap["x"], connected_mask(snap, target, dx), columns, dx)
+    _, top = surface_profile(snap["x"], joined, columns, dx)
     reach = float(grain_shape(scene.grains[0]).edge_lengths[0])
     centres = 0.5 * (columns[:-1] + columns[1:]) + built.origin[0]
     near = np.abs(centres - x_impact) <= reach
-    _, detached, eroded, outflow = target_masses(snap, target, connected_mask(snap, target, dx))
+    _, detached, eroded, outflow = target_masses(snap, target, joined)
     V = np.asarray(state.bodies.V, np.float64)[0]
     energy = d["kinetic"] + d["internal"] + d["contact"]
     # particles that left the domain keep the velocity and energy they left with (they are no longer
