@@ -538,8 +538,26 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines)
 
 
+def bad_argument(args) -> str | None:
+    """One line naming the first argument out of range (None: all are in range)."""
+    for name, values, ok, allowed in (("--dx", args.dx, lambda v: v > 0.0, "> 0 m"),
+                                      ("--speeds", args.speeds, lambda v: v > 0.0, "> 0 m/s"),
+                                      ("--offsets", args.offsets, lambda v: 0.0 <= v < 1.0, "in [0, 1) dx"),
+                                      ("--e-offsets", args.e_offsets, lambda v: 0.0 <= v < 1.0, "in [0, 1) dx")):
+        for v in values:
+            if not (math.isfinite(v) and ok(v)):
+                return f"argument {name}: {v!r} is out of range: must be {allowed}"
+    if args.bisect < 0:
+        return f"argument --bisect: {args.bisect} is out of range: must be >= 0"
+    if args.until is not None:
+        h, _, m = args.until.partition(":")
+        if not (h.isdigit() and m.isdigit() and int(h) < 24 and int(m) < 60):
+            return f"argument --until: {args.until!r} is not a UTC time HH:MM (00:00 to 23:59)"
+    return None
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="removal.py", description=__doc__.split("\n")[0])
     ap.add_argument("--dx", type=float, nargs="+", default=list(DXS), help="[m], coarsest first")
     ap.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS), help="the ladder [m/s]")
     ap.add_argument("--offsets", type=float, nargs="+", default=list(OFFSETS), help="grain offsets along x [dx]")
@@ -557,6 +575,9 @@ def main(argv=None) -> int:
     ap.add_argument("--replot", action="store_true", help="only the figure, from --out")
     ap.add_argument("--markdown", action="store_true", help="print the tables of docs/validation.md from --out")
     args = ap.parse_args(argv)
+    problem = bad_argument(args)
+    if problem:
+        ap.error(problem)
     if args.quick:
         args.dx, args.speeds, args.offsets, args.e_offsets, args.bisect = [10e-6], [300.0, 600.0], [0.0], [], 0
         if args.out == str(RESULTS):

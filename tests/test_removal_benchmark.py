@@ -123,3 +123,17 @@ def test_plan_runs_the_erosion_speeds_first_and_the_end_time_covers_the_flight(r
         assert removal.t_end_for(v) > removal.GAP / v + 0.2e-6
     assert removal.run_key(5e-6, 170.0, 1.0 / 3.0) == "dx5_v170_o0.333"
     assert np.isclose(removal.t_end_for(600.0), removal.GAP / 600.0 + removal.AFTER_CONTACT)
+
+
+@pytest.mark.parametrize("argv, named", [(["--until", "25:99"], "--until"), (["--dx", "0"], "--dx"),
+                                         (["--speeds", "nan"], "--speeds"), (["--offsets", "1.0"], "--offsets"),
+                                         (["--bisect", "-1"], "--bisect")])
+def test_an_argument_out_of_range_is_one_line_before_any_run(removal, tmp_path, capsys, argv, named):
+    """A bad --until, --dx, --speeds, --offsets or --bisect exits 2 with one line naming it, before any run or
+    any file is written."""
+    with pytest.raises(SystemExit) as exc:
+        removal.main([*argv, "--work", str(tmp_path / "w"), "--out", str(tmp_path / "r.json")])
+    assert exc.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert named in last and "removal.py: error:" in last
+    assert not (tmp_path / "r.json").exists() and not (tmp_path / "w").exists()
