@@ -46,16 +46,29 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import load_average, machine_info  # noqa: E402
+from removal_report import markdown, plot  # noqa: E402
+from removal_stats import (  # noqa: E402, F401  (the helpers tests/test_removal_benchmark.py reads from here)
+    CRITERION,
+    DOWN,
+    E_SPEEDS,
+    FLOOR,
+    SPEEDS,
+    bisection_speed,
+    bracket_change,
+    ensemble,
+    movement,
+    overall_verdict,
+    ratio_change,
+    summarise,
+    threshold,
+    verdict,
+)
 
 SCENE = "grain-impact-tc4"
 RESULTS = Path(__file__).resolve().parent / "results" / "removal.json"
 DXS = (10e-6, 7e-6, 5e-6)
-SPEEDS = (70.0, 100.0, 130.0, 170.0, 200.0, 250.0, 300.0, 400.0, 600.0)
 OFFSETS = (0.0, 1.0 / 3.0, 2.0 / 3.0)
 E_OFFSETS = tuple(k / 12.0 for k in range(12) if k % 4)  # run besides at E_SPEEDS: twelve offsets dx / 12 apart
-E_SPEEDS = (300.0, 600.0)  # the speeds whose erosion ratio the issue asks to follow with dx
-CRITERION = 0.10  # the issue's: a move of more than 10 % with dx asks for a size-independent removal
-DOWN, FLOOR = 0.7, 20.0  # a bracket open below goes on at 0.7 times its lowest speed, down to 20 m/s
 SAMPLES = 20  # removed mass sampled this many times along a run
 SETTLED_FROM = 0.75  # the removal counts as settled if it does not change over the last quarter of the run
 # dx [m] -> scene overrides: the clamp (blocks[1], 14.4 um thick) as two rows of 10 um at dx = 10 um (one row
@@ -203,151 +216,6 @@ def one_run(dx: float, speed: float, offset: float, work: Path, t_end: float | N
     return r
 
 
-# ---- statistics over the offsets (pure: no simulation) ----
-
-def ensemble(values) -> dict:
-    """mean, std (n - 1), ci95_low, ci95_high (the mean's 95 % interval, Student t:
-    :func:`awj_jax.convergence.t_interval`), n and the values themselves, of one figure over the offsets."""
-    from awj_jax.convergence import t_interval
-
-    v = np.asarray(values, np.float64)
-    mean, half, n = t_interval(v)
-    std = float(np.std(v, ddof=1)) if n > 1 else 0.0
-    return {"mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half, "n": n, "values": v.tolist()}
-
-
-def threshold(removed: dict) -> dict:
-    """The removal threshold on a speed ladder, from ``removed`` {speed: [removed mass of each offset]}.
-
-    ``lowest_removing``: the lowest speed at which any offset removes something (the mean's first speed above
-    zero: a mass is never negative, so the mean is above zero exactly where one offset is);
-    ``bracket``: [the highest speed below it at which no offset removes anything, lowest_removing] (None where
-    the ladder holds no such speed); ``lowest_all``: the lowest speed at which every offset removes;
-    ``non_monotone``: speeds above lowest_removing at which no offset removes (the bracket then assumes that
-    the lowest removal is the threshold)."""
-    speeds = sorted(float(v) for v in removed)
-    anyr = {v: bool(np.any(np.asarray(removed[v]) > 0.0)) for v in speeds}
-    allr = {v: bool(np.all(np.asarray(removed[v]) > 0.0)) for v in speeds}
-    hi = next((v for v in speeds if anyr[v]), None)
-    below = [v for v in speeds if hi is None or v < hi]
-    lo = below[-1] if below else None
-    return {"speeds": speeds, "bracket": [lo, hi], "lowest_removing": hi,
-            "lowest_all": next((v for v in speeds if allr[v]), None),
-            "non_monotone": [v for v in speeds if hi is not None and v > hi and not anyr[v]],
-            "estimate": None if lo is None or hi is None else 0.5 * (lo + hi),
-            "half_width": None if lo is None or hi is None else 0.5 * (hi - lo)}
-
-
-def bisection_speed(th: dict, resolution: float, down: float = DOWN, floor: float = FLOOR) -> float | None:
-    """The next speed to run for a threshold bracket (:func:`threshold`): its ends' midpoint; ``down`` times its
-    upper end where no speed of the ladder is free of removal (not below ``floor`` [m/s]); None where the
-    bracket is no wider than ``resolution`` [m/s], or holds no removal at all."""
-    lo, hi = th["bracket"]
-    if hi is None:
-        return None
-    if lo is None:
-        v = round(down * hi, 1)
-        return v if v >= floor else None
-    if hi - lo <= resolution:
-        return None
-    return round(0.5 * (lo + hi), 1)
-
-
-def verdict(low: float, high: float, criterion: float = CRITERION) -> str:
-    """'moves' where a relative change's 95 % interval [low, high] lies wholly beyond +-criterion, 'within'
-    where wholly inside it, else 'undecided'."""
-    if not (math.isfinite(low) and math.isfinite(high)):
-        return "undecided"
-    if low > criterion or high < -criterion:
-        return "moves"
-    if -criterion <= low and high <= criterion:
-        return "within"
-    return "undecided"
-
-
-def ratio_change(a: dict, b: dict) -> dict:
-    """Relative change b / a - 1 of two ensemble means (:func:`ensemble`, the offsets of two dx: independent
-    samples) with a 95 % interval: delta method on the standard errors, Student t with min(n_a, n_b) - 1
-    degrees of freedom (a conservative Welch)."""
-    from awj_jax.convergence import t975
-
-    ma, mb = a["mean"], b["mean"]
-    if not ma > 0.0:
-        return {"rel_change": math.nan, "ci95_low": math.nan, "ci95_high": math.nan,
-                "verdict": "undecided", "note": "the coarser mean is zero"}
-    na, nb = a["n"], b["n"]
-    r = mb / ma
-    se = r * math.sqrt((a["std"] / math.sqrt(na) / ma) ** 2 + ((b["std"] / math.sqrt(nb) / mb) ** 2 if mb else 0.0)
-                       ) if mb > 0.0 else a["std"] / math.sqrt(na) / ma
-    dof = min(na, nb) - 1
-    half = t975(dof) * se if dof >= 1 else math.nan
-    lo, hi = r - 1.0 - half, r - 1.0 + half
-    return {"rel_change": r - 1.0, "ci95_low": lo, "ci95_high": hi, "verdict": verdict(lo, hi)}
-
-
-def bracket_change(a: dict, b: dict) -> dict:
-    """Relative change of the threshold from bracket a to bracket b (:func:`threshold`): the midpoints' and the
-    interval every pair of speeds in the brackets allows, [lo_b / hi_a - 1, hi_b / lo_a - 1]."""
-    (la, ha), (lb, hb) = a["bracket"], b["bracket"]
-    if None in (la, ha, lb, hb):
-        return {"rel_change": math.nan, "low": math.nan, "high": math.nan, "verdict": "undecided",
-                "note": "an open bracket"}
-    lo, hi = lb / ha - 1.0, hb / la - 1.0
-    return {"rel_change": (lb + hb) / (la + ha) - 1.0, "low": lo, "high": hi, "verdict": verdict(lo, hi)}
-
-
-def summarise(runs: list[dict], target_area: float | None = None) -> dict:
-    """Per dx: per speed the ensembles of removed mass and E over the offsets, and the threshold; with the target
-    block's area [m^2], the mass of one target particle, the smallest removal there is at that dx, and its E."""
-    out = {}
-    for dx in sorted({r["dx"] for r in runs}, reverse=True):
-        at = [r for r in runs if r["dx"] == dx]
-        speeds = {}
-        for v in sorted({r["speed"] for r in at}):
-            rs = sorted((r for r in at if r["speed"] == v), key=lambda r: r["offset"])
-            speeds[f"{v:g}"] = {"speed": v, "offsets": [r["offset"] for r in rs], "t_end_s": rs[0]["t_end"],
-                                "removed_kg_m": ensemble([r["removed_kg_m"] for r in rs]),
-                                "erosion_ratio": ensemble([r["erosion_ratio"] for r in rs]),
-                                "failed_particles": [r["n_failed"] for r in rs],
-                                "all_settled": all(r["settled"] for r in rs),
-                                "all_separated": all(r["separated"] for r in rs),
-                                "all_rebounding": all(r["grain_vy_end"] > 0.0 for r in rs),
-                                "grain_vy_end": [r["grain_vy_end"] for r in rs],
-                                "wall_s": [r["wall_s"] for r in rs]}
-        th = threshold({s["speed"]: s["removed_kg_m"]["values"] for s in speeds.values()})
-        rec = {"dx": dx, "particles": at[0]["particles"], "side_over_dx": at[0]["side_over_dx"],
-               "spacings": at[0]["spacings"], "speeds": speeds, "threshold": th}
-        if target_area:
-            sx, sy = at[0]["spacings"][0]
-            quantum = at[0]["target_mass_kg_m"] * sx * sy / target_area
-            rec |= {"particle_mass_kg_m": quantum, "E_of_one_particle": quantum / at[0]["grain_mass_kg_m"]}
-        out[f"{dx * 1e6:g}um"] = rec
-    return out
-
-
-def movement(per_dx: dict, e_speeds=E_SPEEDS) -> dict:
-    """The relative change of the threshold and of E at ``e_speeds`` from each dx to the next finer."""
-    keys = list(per_dx)  # coarsest first
-    out = {}
-    for a, b in zip(keys, keys[1:]):
-        row = {"threshold": bracket_change(per_dx[a]["threshold"], per_dx[b]["threshold"])}
-        for v in e_speeds:
-            sa, sb = per_dx[a]["speeds"].get(f"{v:g}"), per_dx[b]["speeds"].get(f"{v:g}")
-            if sa and sb:
-                row[f"E_{v:g}"] = ratio_change(sa["erosion_ratio"], sb["erosion_ratio"])
-        out[f"{a}->{b}"] = row
-    return out
-
-
-def overall_verdict(move: dict) -> str:
-    """'moves' if any figure moves by more than the criterion between two dx, 'within' if all stay within it,
-    else 'undecided'."""
-    vs = [f["verdict"] for row in move.values() for f in row.values()]
-    if "moves" in vs:
-        return "moves"
-    return "within" if vs and all(v == "within" for v in vs) else "undecided"
-
-
 # ---- the study ----
 
 def plan(dxs, speeds, offsets) -> list[tuple[float, float, float]]:
@@ -454,88 +322,6 @@ def study(args) -> dict:
                         missing)
     plot(doc, Path(args.figure))
     return doc
-
-
-def plot(doc: dict, path: Path) -> None:
-    """E and the removed mass against speed, one curve per dx, with the 95 % intervals over the offsets."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.0))
-    for i, (name, rec) in enumerate(doc["per_dx"].items()):
-        sp = sorted(rec["speeds"].values(), key=lambda s: s["speed"])
-        v = np.array([s["speed"] for s in sp]) * (1.0 + 0.008 * (i - 1))  # spread the bars apart
-        for ax, key, scale in ((axes[0], "erosion_ratio", 1.0), (axes[1], "removed_kg_m", 1e6)):
-            m = np.array([s[key]["mean"] for s in sp]) * scale
-            lo = np.array([s[key]["ci95_low"] for s in sp]) * scale
-            hi = np.array([s[key]["ci95_high"] for s in sp]) * scale
-            err = np.nan_to_num(np.vstack([m - lo, hi - m]))
-            ax.errorbar(v, m, yerr=np.maximum(err, 0.0), marker="o", ms=4, capsize=3,
-                        label=f"dx = {name[:-2]} µm (s/dx = {rec['side_over_dx']:.1f})")
-            for s, x in zip(sp, v):
-                ax.plot([x] * len(s[key]["values"]), np.asarray(s[key]["values"]) * scale, ".", color="0.6", ms=3)
-    axes[0].set_ylabel("erosion ratio E = removed / grain mass")
-    axes[1].set_ylabel("removed target mass [mg/m]")
-    ticks = sorted({s["speed"] for rec in doc["per_dx"].values() for s in rec["speeds"].values()
-                    if s["speed"] in doc["speeds"]})
-    for ax in axes:
-        ax.set_xlabel("grain speed [m/s]")
-        ax.set_xscale("log")
-        ax.set_xticks(ticks, [f"{t:g}" for t in ticks], fontsize=8)
-        ax.minorticks_off()
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    counts = sorted({len(s["offsets"]) for rec in doc["per_dx"].values() for s in rec["speeds"].values()})
-    fig.suptitle(f"{doc['scene']}: mean over {' or '.join(map(str, counts))} grain offsets, 95 % interval of the "
-                 "mean (grey: each offset)"
-                 + ("" if doc["complete"] else "  [PARTIAL]"), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _interval(e: dict, scale: float = 1.0, fmt: str = "{:.3g}") -> str:
-    lo, hi = e["ci95_low"] * scale, e["ci95_high"] * scale
-    return f"{fmt.format(e['mean'] * scale)} [{fmt.format(lo)}, {fmt.format(hi)}]"
-
-
-def _speed(v) -> str:
-    return "—" if v is None else f"{v:g} m/s"
-
-
-def markdown(doc: dict) -> str:
-    """The tables of docs/validation.md's section, from results/removal.json: E (mean and 95 % interval over
-    the offsets) per speed and dx, the threshold brackets and the movement with dx."""
-    per_dx = doc["per_dx"]
-    speeds = sorted({s["speed"] for rec in per_dx.values() for s in rec["speeds"].values()})
-    head = "| speed [m/s] | " + " | ".join(f"dx {k[:-2]} µm (s/dx {v['side_over_dx']:.1f})"
-                                            for k, v in per_dx.items()) + " |"
-    lines = [head, "|---|" + "---|" * len(per_dx)]
-    for v in speeds:
-        cells = []
-        for rec in per_dx.values():
-            s = rec["speeds"].get(f"{v:g}")
-            cells.append("—" if s is None else _interval(s["erosion_ratio"]) if s["erosion_ratio"]["mean"] > 0
-                         else "0")
-        lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
-    lines += ["", "| dx | no removal at | removal from | every offset removes from | particles |",
-              "|---|---|---|---|---|"]
-    for k, rec in per_dx.items():
-        th = rec["threshold"]
-        lo, hi = th["bracket"]
-        lines.append(f"| {k[:-2]} µm | {_speed(lo)} | {_speed(hi)} | {_speed(th['lowest_all'])} | {rec['particles']} |")
-    lines += ["", "| dx step | threshold | E(300) | E(600) |", "|---|---|---|---|"]
-    for k, row in doc["movement"].items():
-        t = row["threshold"]
-        cells = [f"{100 * t['rel_change']:+.0f} % [{100 * t['low']:+.0f}, {100 * t['high']:+.0f}] ({t['verdict']})"]
-        for key in ("E_300", "E_600"):
-            e = row.get(key)
-            cells.append("—" if e is None else f"{100 * e['rel_change']:+.0f} % [{100 * e['ci95_low']:+.0f}, "
-                         f"{100 * e['ci95_high']:+.0f}] ({e['verdict']})")
-        lines.append(f"| {k.replace('um', ' µm').replace('->', ' → ')} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def bad_argument(args) -> str | None:
