@@ -42,7 +42,7 @@ TEST_FILE_OF = {
     "awj_jax.abrasives.stream": "test_inflow.py",
     "awj_jax.connected": "test_kerf_connected.py",
     "awj_jax.scene_grains": "test_grains_scene.py",
-    "awj_jax.fitting.command": "test_cli.py",  # awj fit's refusals, in the command line's regression table
+    "awj_jax.fitting.command": "test_cli_fit.py",  # awj fit on the command line: its refusals and its outputs
     "awj_jax.fitting.data": "test_fitting.py",
     **{f"awj_jax.fem.{m}": "test_fem.py" for m in ("anvil", "bar", "driver", "element", "material", "mesh")},
     **{f"awj_jax.fem.{m}": "test_fem_indenter.py" for m in ("contact", "impact", "indenter", "target")},
