@@ -4,6 +4,7 @@
     awj scenes [--fields]                                  list built-in scenes / scene keys
     awj validate CASE [--set ...] [--json]                 run one validation case
     awj validate --list | --all [--markdown FILE]          list / run all cases
+    awj validate --table JSONL --markdown FILE             the table of stored results
     awj plot RUN.h5 [--out DIR] [--color C,..] [--snapshot I] [--overwrite]  PNG figures of a run
     awj kerf RUN.h5 [--tol M] [--overwrite]                (re)compute the kerf history of a run
     awj montecarlo SCENE --seeds N [--first K] [--batch B] [--set ...] [--out MC.h5] [--scheduler local:K]
@@ -57,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true", help="print one JSON object per case")
     v.add_argument("--list", action="store_true", help="list the cases")
     v.add_argument("--all", action="store_true", help="run every case")
+    v.add_argument("--table", metavar="JSONL", help="run nothing: write --markdown's table from these records of "
+                   "awj validate --json (each case's last record; append a rerun to update it)")
     v.add_argument("--markdown", help="write the results table between the validation markers of this file "
                    "(e.g. README.md; a file without both is refused, a new file is created)")
 

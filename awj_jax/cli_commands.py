@@ -54,6 +54,18 @@ def cmd_validate(args) -> int:
         for name, desc in list_cases().items():
             print(f"{name:24s} {desc}")
         return 0
+    if args.table is not None:
+        if args.case is not None or args.all or args.overrides or args.json:
+            raise GuardError("--table runs no case: give it with --markdown alone")
+        if not args.markdown:
+            raise GuardError("--table needs --markdown FILE, the file whose table it writes")
+        from awj_jax.validation import read_records, write_markdown
+
+        check_markdown(args.markdown)
+        results = read_records(args.table)
+        write_markdown(args.markdown, results, f"awj validate --table {args.table}")
+        print(f"wrote the table of {len(results)} cases from {args.table} to {args.markdown}")
+        return 0
     if args.all and args.case is not None:
         raise GuardError(f"give a CASE or --all, not both (got {args.case!r} and --all)")
     names = case_names() if args.all else [args.case]

@@ -175,21 +175,6 @@ def fem_study(args, work: Path) -> dict:
     return out
 
 
-# (the comparison's name, the SPH figure, the finite elements' figure, the issue's tolerance). The crater at its
-# deepest is the target's floor in both: in the finite elements the contact is exact, so the indenter's tip is
-# the floor; in the SPH the contact keeps a cushion of about half a dx between the grain and the floor, so the
-# tip's depth is reported beside it (``indenter_tip``, with no tolerance of its own). The crater after rebound
-# is the floor's mean over the run's second half (the clamped block rings); its value at t_end is reported
-# beside it (``depth_final_instant``).
-COMPARED = (("depth_max", "floor_depth_max", "depth_max", 0.05),
-            ("depth_after_rebound", "depth_rebound_mean", "depth_rebound_mean", 0.05),
-            ("depth_final_instant", "depth_final", "depth_final", None),
-            ("restitution", "restitution", "restitution", 0.05),
-            ("diameter", "diameter", "diameter", 0.10),
-            ("pile_up", "pile_up", "pile_up", 0.10),
-            ("indenter_tip", "depth_max", "depth_max", None))
-
-
 def block_width() -> float:
     """The width [m] of the ``cylinder-impact-tc4-fem`` target block (its first block, the one the finite
     elements mesh: :func:`awj_jax.validation.indenter_impact.fem_cylinder`)."""
@@ -200,32 +185,14 @@ def block_width() -> float:
 
 
 def comparison(sph: dict, fem: dict) -> dict:
-    """SPH's finest run against the finite elements' finest (or extrapolated, where defined) per metric, with
-    the issue's tolerances (depth and restitution 5 %, diameter and pile-up 10 %). A finite-element diameter
-    as wide as the scene's target block (the surface stays below y = 0 out to the clamp) is no crater rim, and
-    its pile-up is the clamped corner's 0: neither is compared then."""
-    import math
+    """SPH's finest run against the finite elements' Richardson value (else their finest) per figure, at each
+    speed both studied (:func:`awj_jax.validation.indenter_impact.compared_figures`, the verification case's
+    rule and tolerances)."""
+    from awj_jax.validation.indenter_impact import compared_figures, reference_figures
 
     width = block_width()
-    out = {}
-    for speed, rec in sph["speeds"].items():
-        if speed not in fem["speeds"]:
-            continue
-        f_rec = fem["speeds"][speed]
-        row = {}
-        for name, s_key, f_key, t in COMPARED:
-            if s_key not in rec["runs"][0]:
-                continue
-            ext = f_rec["studies"][f_key].get("finest_three", {}).get("extrapolated", math.nan)
-            ref = ext if ext is not None and math.isfinite(ext) else f_rec["runs"][0][f_key]
-            if f_key in ("diameter", "pile_up") and f_rec["runs"][0]["diameter"] >= 0.999 * width:
-                ref = math.nan  # the surface stays below y = 0 out to the clamp: no rim, no lip
-            got = rec["runs"][0][s_key]
-            err = (got - ref) / abs(ref) if ref and math.isfinite(ref) else math.nan
-            row[name] = {"sph_figure": s_key, "sph_finest": got, "fem_reference": ref, "rel_error": err,
-                         "tolerance": t, "passed": None if t is None or not math.isfinite(err) else bool(abs(err) <= t)}
-        out[speed] = row
-    return out
+    return {speed: compared_figures(rec["runs"][0], reference_figures(fem["speeds"][speed], width))
+            for speed, rec in sph["speeds"].items() if speed in fem["speeds"]}
 
 
 def check_probe(probe: list[str], what) -> tuple[str, tuple[str, ...]]:

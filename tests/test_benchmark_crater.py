@@ -67,3 +67,17 @@ def test_the_comparison_reads_the_block_width_from_the_scene_and_gives_the_recor
         assert json.dumps(crater.comparison(sph, fem), sort_keys=True) == json.dumps(recorded, sort_keys=True)
     assert math.isnan(doc["comparison"]["150"]["diameter"]["fem_reference"])
     assert math.isfinite(doc["comparison"]["400"]["diameter"]["fem_reference"])
+
+
+def test_the_validation_case_holds_the_recorded_finite_element_reference():
+    """``cylinder-impact-tc4-fem``'s stored reference (indenter_impact.FEM_REFERENCE) is the finite elements'
+    converged crater that benchmarks/crater.py recorded: its reference_figures of the recorded mesh study,
+    figure by figure (NaN where the finite elements leave no rim), at every speed the case compares."""
+    import json
+
+    from awj_jax.validation.indenter_impact import FEM_REFERENCE, reference_figures
+
+    fem = json.loads(crater.RESULTS.read_text())["cylinder"]["fem_same_block"]
+    for speed, stored in FEM_REFERENCE.items():
+        recorded = reference_figures(fem["speeds"][f"{speed:g}"], crater.block_width())
+        assert json.dumps(stored, sort_keys=True) == json.dumps(recorded, sort_keys=True), speed

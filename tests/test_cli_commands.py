@@ -66,6 +66,51 @@ def test_validate_markdown_replaces_only_between_the_markers_and_creates_a_new_f
     assert new.read_text().startswith(BEGIN) and "| water-hammer |" in new.read_text()
 
 
+def _record(name, **kw):
+    import json
+
+    r = _result(name)
+    d = {f: getattr(r, f) for f in ("case", "metric", "measured", "reference", "tolerance", "rel_error", "passed",
+                                   "particles", "steps", "wall_s", "kind", "units", "details")}
+    return json.dumps(d | kw)
+
+
+def test_validate_table_writes_the_last_record_of_every_case_in_registry_order_and_runs_nothing(d, capsys,
+                                                                                               monkeypatch):
+    monkeypatch.setattr("awj_jax.validation.run_case", lambda *a, **k: pytest.fail("--table ran a case"))
+    names = [n for n, _, _ in CASES]
+    jsonl = d / "validation.jsonl"
+    lines = [_record(n) for n in reversed(names)] + [_record(names[0], measured=0.5, rel_error=0.5, passed=False)]
+    jsonl.write_text("\n".join(lines) + "\n")
+    readme = d / "README.md"
+    readme.write_text(f"# title\n{BEGIN}\nold\n{END}\nafter\n")
+    assert main(["validate", "--table", str(jsonl), "--markdown", str(readme)]) == 0
+    rows = [r for r in readme.read_text().splitlines() if r.startswith("| ") and not r.startswith("| case")]
+    assert [r.split(" | ")[0][2:] for r in rows] == names  # the registry's order, one row each
+    assert "| 0.5  | 1  | 50.00 % | 10 % | FAIL |" in rows[0]  # the appended rerun wins
+    assert readme.read_text().endswith(END + "\nafter\n")
+    assert f"awj validate --table {jsonl}" in readme.read_text()
+
+
+def test_validate_table_refuses_bad_records_in_one_line_and_leaves_the_markdown_as_it_was(d, capsys):
+    names = [n for n, _, _ in CASES]
+    readme = d / "README.md"
+    readme.write_text(f"{BEGIN}\nold\n{END}\n")
+    before = _bytes(readme)
+    cases = {"missing.jsonl": ("\n".join(_record(n) for n in names[1:]), f"no record of {names[0]}"),
+             "garbled.jsonl": ("{not json", "line 1 is not JSON"),
+             "short.jsonl": ('{"case": "water-hammer"}', "line 1 lacks metric"),
+             "unknown.jsonl": ("\n".join([_record(n) for n in names] + [_record("old-case")]),
+                               f"line {len(names) + 1} is case 'old-case', not a registered case")}
+    for name, (text, fragment) in cases.items():
+        (d / name).write_text(text + "\n")
+        _refused(["validate", "--table", d / name, "--markdown", readme], capsys, fragment)
+    _refused(["validate", "--table", d / "absent.jsonl", "--markdown", readme], capsys, "cannot read it")
+    _refused(["validate", "--table", d / "missing.jsonl"], capsys, "--table needs --markdown FILE")
+    _refused(["validate", WH, "--table", d / "missing.jsonl", "--markdown", readme], capsys, "runs no case")
+    assert _bytes(readme) == before
+
+
 def test_an_unknown_case_is_refused_before_jax_loads():
     code = ("import sys, time; t = time.perf_counter(); from awj_jax.cli import main; "
             "rc = main(['validate', 'water-hamer']); print(rc, 'jax' in sys.modules)")

@@ -59,3 +59,47 @@ def test_the_coarse_sph_crater_is_near_the_finite_elements():
     assert abs(e_err) < 0.15
     assert sph["cushion_at_deepest"] > 0.0  # the tip stays above the floor it presses (the contact's reach)
     assert sph["energy_drift"] < 0.01
+
+
+def test_the_case_grades_the_figure_furthest_outside_its_tolerance():
+    """compared_figures signs each error against the reference and grades only figures with a tolerance and a
+    reference; worst_figure picks the largest |error| / tolerance, so the case passes only when all do."""
+    import math
+
+    from awj_jax.validation.indenter_impact import compared_figures, worst_figure
+
+    ref = {"depth_max": 10.0, "depth_after_rebound": 8.0, "depth_final_instant": 8.0, "restitution": 0.5,
+           "diameter": math.nan, "pile_up": 2.0, "indenter_tip": 10.0}
+    run = {"floor_depth_max": 9.7, "depth_rebound_mean": 8.2, "depth_final": 1.0, "restitution": 0.51,
+           "diameter": 5.0, "pile_up": 2.3, "depth_max": 1.0}
+    row = compared_figures(run, ref)
+    assert row["depth_max"]["rel_error"] == pytest.approx(-0.03)
+    assert row["depth_max"]["passed"] is True
+    assert row["depth_final_instant"]["passed"] is None  # no tolerance: reported, not graded
+    assert row["diameter"]["passed"] is None and math.isnan(row["diameter"]["rel_error"])  # no reference
+    assert row["pile_up"]["passed"] is False  # +15 % against 10 %
+    speed, name, worst = worst_figure({"150": row})
+    assert (speed, name) == ("150", "pile_up")  # 1.5 x its tolerance; rebound depth +2.5 % is 0.5 x
+    row["pile_up"] = row["pile_up"] | {"rel_error": 0.05, "passed": True}
+    assert worst_figure({"150": row})[1] == "depth_max"  # -3 % of 5 % beats +5 % of 10 %
+
+
+def test_a_case_speed_without_a_reference_is_one_line_before_any_run():
+    from awj_jax.schema import ConfigError
+    from awj_jax.validation.indenter_impact import run_case
+
+    with pytest.raises(ConfigError, match=r"case.speed = 200 m/s has no finite-element reference: the case "
+                                          r"compares at 150, 400 m/s"):
+        run_case(("case.speed=200.0",))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="R/dx 16, the cutting scenes' numerics: the restitution at 400 m/s is +17.1 % "
+                   "(0.310 against 0.264), the crater after rebound -12.3 % / -9.4 % at 150 / 400 m/s; tolerance 5 %")
+def test_the_cylinder_case_passes():
+    """``awj validate cylinder-impact-tc4-fem``: every graded figure within its tolerance (~4 min alone)."""
+    from awj_jax.validation import run_case
+
+    r = run_case("cylinder-impact-tc4-fem")
+    print(r.summary())
+    assert r.passed and r.details["all_passed"]

@@ -124,6 +124,7 @@ CASES = (
     ("grain-collision", "grain_motion", "COLLISION"),
     ("grain-impact-quasistatic", "grain_impact", "QUASISTATIC"),
     ("grain-impact-tc4", "grain_impact", "TC4"),
+    ("cylinder-impact-tc4-fem", "indenter_impact", "CASE"),
 )
 
 
@@ -151,6 +152,7 @@ def _registry() -> dict[str, Case]:
         elastic_wave,
         grain_impact,
         grain_motion,
+        indenter_impact,
         jc_patch,
         oscillating_plate,
         rubber_rings,
@@ -197,6 +199,50 @@ def markdown_table(results: list[CaseResult]) -> str:
             f"{r.error_text} | {r.tolerance_text} | {'pass' if r.passed else 'FAIL'} | "
             f"{r.particles} | {r.steps} | {r.wall_s:.0f} |")
     return "\n".join(lines) + "\n"
+
+
+RECORD_FIELDS = ("case", "metric", "measured", "reference", "tolerance", "rel_error", "passed", "particles", "steps",
+                 "wall_s", "kind", "units", "details")  # a line of ``awj validate --json``
+
+
+def read_records(path) -> list[CaseResult]:
+    """The table's rows from the records of ``awj validate --json`` in the file ``path`` (one JSON object per
+    line; a case's last record wins, so appending a rerun updates it), in the registry's order. Every
+    registered case must have a record and every record a registered case: else a one-line ConfigError naming
+    the file, the line or the case (no JAX)."""
+    import json
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        why = getattr(exc, "strerror", None) or exc
+        raise ConfigError(f"--table {path}: cannot read it ({exc.__class__.__name__}: {why}); give the JSON lines "
+                          "of awj validate --json") from None
+    names = case_names()
+    last = {}
+    for k, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"--table {path}: line {k} is not JSON ({exc.msg}); each line is one record of "
+                              "awj validate --json") from None
+        missing = [f for f in RECORD_FIELDS if not isinstance(rec, dict) or f not in rec]
+        if missing:
+            raise ConfigError(f"--table {path}: line {k} lacks {', '.join(missing)}; each line is one record of "
+                              "awj validate --json")
+        if rec["case"] not in names:
+            raise ConfigError(f"--table {path}: line {k} is case {rec['case']!r}, not a registered case ("
+                              f"{', '.join(names)})")
+        last[rec["case"]] = rec
+    absent = [n for n in names if n not in last]
+    if absent:
+        raise ConfigError(f"--table {path}: no record of {', '.join(absent)}; add one with awj validate CASE --json "
+                          f">> {path}")
+    return [CaseResult(**{f: last[n][f] for f in RECORD_FIELDS}) for n in names]
 
 
 BEGIN, END = "<!-- validation:begin -->", "<!-- validation:end -->"

@@ -19,9 +19,15 @@ and speed and measures, with :func:`awj_jax.crater_metrics.crater_metrics` (the 
 
 Metrics: deepest penetration, crater depth after rebound, diameter at the original surface, pile-up,
 rebound speed and restitution.
+
+The validation case ``cylinder-impact-tc4-fem`` (:data:`CASE`, code to code) runs the scene's dx at both of its
+speeds and compares every figure of :data:`COMPARED` with :data:`FEM_REFERENCE`, the finite elements' converged
+crater (:func:`compared_figures`); it passes when every figure is within its tolerance.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -29,7 +35,7 @@ from awj_jax.config import load_scene
 from awj_jax.crater_metrics import crater_metrics, rebound_depth
 from awj_jax.profile import surface_profile
 from awj_jax.simulate import prepare
-from awj_jax.validation import joined_diagnostics, run_in_pieces
+from awj_jax.validation import Case, CaseResult, joined_diagnostics, run_in_pieces
 
 SCENE = "cylinder-impact-tc4-fem"
 SAMPLES = 120
@@ -149,3 +155,118 @@ def fem_cylinder(per_radius: float, speed: float, t_end: float | None = None) ->
     return res.metrics.as_dict() | after_rebound(res.history["t"], res.history["depth"], t_end) | {
         "radius_over_h": per_radius, "h": h, "elements": res.elements, "steps": res.steps, "t_end": res.t_end,
         "energy_error": res.energy_error, "wall_s": res.wall_s, "separated": res.separated}
+
+
+# The figures compared, as (name, the SPH run's key, the finite elements' key, tolerance or None: reported
+# beside the others, not graded). The crater floor at its deepest is the SPH's "depth" (the contact keeps a
+# cushion of about half a dx between the grain and the floor, so the tip's own depth is reported beside it as
+# ``indenter_tip``); the crater after rebound is the floor's mean over the run's second half (the clamped
+# block rings), its value at t_end reported beside it (``depth_final_instant``). Tolerances: depth and
+# restitution 5 %, diameter and pile-up 10 %.
+COMPARED = (("depth_max", "floor_depth_max", "depth_max", 0.05),
+            ("depth_after_rebound", "depth_rebound_mean", "depth_rebound_mean", 0.05),
+            ("depth_final_instant", "depth_final", "depth_final", None),
+            ("restitution", "restitution", "restitution", 0.05),
+            ("diameter", "diameter", "diameter", 0.10),
+            ("pile_up", "pile_up", "pile_up", 0.10),
+            ("indenter_tip", "depth_max", "depth_max", None))
+
+
+def reference_figures(fem_speed: dict, block_width: float) -> dict:
+    """The finite elements' reference {figure name of :data:`COMPARED`: value} at one speed, from its mesh study
+    ``fem_speed`` ({"runs": finest first, "studies": {key: {"finest_three": {"extrapolated"}}}}, the entry
+    of benchmarks/crater.py): the Richardson value of the three finest meshes where it is defined, else the
+    finest mesh's. A finite-element diameter as wide as the target block (``block_width`` [m]: the surface
+    stays below y = 0 out to the clamp) is no crater rim, and its pile-up is the clamped corner's 0: neither is
+    a reference then (NaN)."""
+    out = {}
+    finest = fem_speed["runs"][0]
+    for name, _, f_key, _ in COMPARED:
+        ext = fem_speed["studies"].get(f_key, {}).get("finest_three", {}).get("extrapolated", math.nan)
+        ref = ext if ext is not None and math.isfinite(ext) else finest[f_key]
+        if f_key in ("diameter", "pile_up") and finest["diameter"] >= 0.999 * block_width:
+            ref = math.nan
+        out[name] = ref
+    return out
+
+
+def compared_figures(sph_run: dict, reference: dict) -> dict:
+    """Each figure of :data:`COMPARED` that ``sph_run`` (:func:`run_cylinder`'s dict) holds, against
+    ``reference`` ({name: value}, :func:`reference_figures`): {name: {"sph_figure", "sph_finest",
+    "fem_reference", "rel_error" (signed, (sph - fem) / |fem|), "tolerance", "passed" (None where there is no
+    tolerance or no reference)}}."""
+    row = {}
+    for name, s_key, _, tol in COMPARED:
+        if s_key not in sph_run:
+            continue
+        got, ref = sph_run[s_key], reference[name]
+        err = (got - ref) / abs(ref) if ref and math.isfinite(ref) else math.nan
+        graded = tol is not None and math.isfinite(err)
+        row[name] = {"sph_figure": s_key, "sph_finest": got, "fem_reference": ref, "rel_error": err,
+                     "tolerance": tol, "passed": bool(abs(err) <= tol) if graded else None}
+    return row
+
+
+# The finite elements' converged crater (plane strain, float64, the same block, clamps, material and cylinder;
+# meshes R/h = 8, 12, 16): :func:`reference_figures` of the mesh study that ``python benchmarks/crater.py --what
+# fem`` writes to benchmarks/results/crater.json (cylinder.fem_same_block; tests/test_benchmark_crater.py
+# checks these against it). Per speed [m/s]: lengths [m], restitution [-]; NaN: no rim at that speed.
+FEM_REFERENCE = {
+    150.0: {"depth_max": 6.583222132775087e-06, "depth_after_rebound": 4.242368941644195e-06,
+            "depth_final_instant": 4.1668173683433626e-06, "restitution": 0.48825783826202146,
+            "diameter": math.nan, "pile_up": math.nan, "indenter_tip": 6.583222132775087e-06},
+    400.0: {"depth_max": 2.049621719620583e-05, "depth_after_rebound": 1.7512835209088055e-05,
+            "depth_final_instant": 1.8090612445886318e-05, "restitution": 0.2644997431931772,
+            "diameter": 7.810071126752279e-05, "pile_up": 6.26670788404515e-06,
+            "indenter_tip": 2.049621719620583e-05},
+}
+
+
+def worst_figure(rows: dict) -> tuple[str, str, dict]:
+    """(speed, name, row) of the graded figure furthest outside (or least inside) its tolerance, |error| /
+    tolerance the largest, over ``rows`` ({speed: :func:`compared_figures`})."""
+    graded = [(abs(r["rel_error"]) / r["tolerance"], speed, name, r) for speed, row in rows.items()
+              for name, r in row.items() if r["passed"] is not None]
+    if not graded:
+        raise ValueError("no graded figure: every reference is undefined")
+    _, speed, name, r = max(graded, key=lambda g: g[0])
+    return speed, name, r
+
+
+def run_case(overrides=()) -> CaseResult:
+    """``cylinder-impact-tc4-fem``: the scene at its dx (R/dx 16) at case.speed and case.speed_fast, every
+    figure against :data:`FEM_REFERENCE`; the result is the worst graded figure, so the case passes when all
+    do. details: every figure at both speeds, and each run's energy drift, cushion and separation."""
+    scene, _ = load_scene(SCENE, overrides)
+    dx = float(scene.discretisation.dx)
+    rows, runs, particles, steps, wall = {}, {}, 0, 0, 0.0
+    for key in ("speed", "speed_fast"):
+        speed = float(scene.case[key])
+        if speed not in FEM_REFERENCE:
+            from awj_jax.schema import ConfigError
+
+            raise ConfigError(f"case.{key} = {speed:g} m/s has no finite-element reference: the case compares at "
+                              f"{', '.join(f'{v:g}' for v in FEM_REFERENCE)} m/s")
+        out = run_cylinder(dx, speed, overrides)
+        rows[f"{speed:g}"] = compared_figures(out, FEM_REFERENCE[speed])
+        runs[f"{speed:g}"] = {k: out[k] for k in ("energy_drift", "cushion_at_deepest", "separated",
+                                                  "radius_over_dx", "v_in", "v_out")}
+        particles = max(particles, out["particles"])
+        steps += out["steps"]
+        wall += out["wall_s"]
+    speed, name, worst = worst_figure(rows)
+    n = sum(r["passed"] is not None for row in rows.values() for r in row.values())
+    units = "" if name == "restitution" else "m"
+    return CaseResult.compare(
+        CASE_NAME, f"worst of {n} crater figures at 150 and 400 m/s: {name.replace('_', ' ')} at {speed} m/s",
+        worst["sph_finest"], worst["fem_reference"], worst["tolerance"], units=units, particles=particles,
+        steps=steps, wall_s=wall, reference_source="plane-strain finite elements (awj_jax.fem), mesh study "
+        "R/h 8-16, Richardson value where defined (benchmarks/crater.py)",
+        details={"figures": rows, "runs": runs, "all_passed": all(
+            r["passed"] for row in rows.values() for r in row.values() if r["passed"] is not None)})
+
+
+CASE_NAME = "cylinder-impact-tc4-fem"
+CASE = Case(CASE_NAME, "rigid steel cylinder (R = 50 um) at 150 and 400 m/s into Ti-6Al-4V (strength, no "
+            "damage), R/dx 16, the cutting scenes' numerics: crater depth at its deepest and after rebound, "
+            "restitution (5 %), diameter and pile-up (10 %) against finite elements", run_case)
