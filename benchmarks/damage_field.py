@@ -17,7 +17,7 @@ integral over the area (sum of eps_p m / rho), the areas above 0.05, 0.1 and 0.2
 Localisation shows as a peak that grows with 1/dx beside an integral that settles; a rounded tip resolved by
 several dx should then give a peak that settles too.
 
-    python benchmarks/damage_field.py [--dx 10e-6 7e-6 5e-6 3.5e-6] [--speed 100] [--tip-radius 0 20e-6]
+    python benchmarks/damage_field.py [--dx 10e-6 7e-6 5e-6 3.5e-6] [--speed 100] [--tip-radius 0]
         [--work runs/damage_field]
 
 Each run is its own process, cached in ``--work`` as JSON; writes ``benchmarks/results/damage_field.json``.
@@ -149,7 +149,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dx", type=float, nargs="+", default=[10e-6, 7e-6, 5e-6, 3.5e-6])
     ap.add_argument("--speed", type=float, default=100.0, help="[m/s]")
-    ap.add_argument("--tip-radius", type=float, nargs="+", default=[0.0, 20e-6], help="[m]; 0: sharp")
+    ap.add_argument("--tip-radius", type=float, nargs="+", default=[0.0],
+                    help="[m]; 0: sharp (a rounded tip: docs/validation.md)")
     ap.add_argument("--work", default="runs/damage_field")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
