@@ -22,8 +22,14 @@ import warnings
 
 import numpy as np
 
-from awj_jax.errors import AwjDeprecationWarning
+from awj_jax.errors import AwjDeprecationWarning, SimulationError
 from awj_jax.nonfinite import nonfinite_report
+
+# Reruns of one chunk after which an overflow that every regrowth leaves in place stops the run: each regrowth
+# grows the buffer at least by an eighth (NeighbourSearch.regrown), so 12 give at least 4 x what the chunk's
+# start and end positions ask; a chunk that still overflows packs its particles inside the chunk in a way its
+# ends do not show, and more capacity (a recompile each) will not fix it.
+MAX_RERUNS = 12
 
 
 def _rows(parts) -> tuple[list, list]:
@@ -47,8 +53,11 @@ def chunk_without_overflow(advance, sizes, allocate, state, nbrs, members: int |
     on_overflow  optional ``on_overflow(ids)`` before each rerun, ``ids`` the members that overflowed ([0]: one run)
 
     On an overflow the buffer that overflowed grows to what the chunk's start and end positions need (every
-    member's), the lists are reallocated at the start positions and the chunk is rerun from ``state``.
+    member's), the lists are reallocated at the start positions and the chunk is rerun from ``state``. After
+    :data:`MAX_RERUNS` reruns that all overflowed, SimulationError (a run-time stop, one line) instead of
+    growing on: the list sizes no longer follow from the chunk's ends.
     """
+    reruns = 0
     while True:
         new, new_nbrs, diags = advance(state, nbrs)
         over = np.asarray(new_nbrs.did_buffer_overflow).reshape(-1)
@@ -56,9 +65,18 @@ def chunk_without_overflow(advance, sizes, allocate, state, nbrs, members: int |
             over = over[:members]
         if not over.any():
             return new, new_nbrs, diags
+        if reruns == MAX_RERUNS:
+            t = float(np.max(np.asarray(getattr(state, "time", math.nan))))
+            raise SimulationError(
+                f"the neighbour lists overflowed in {MAX_RERUNS} reruns of the chunk from t = {t:.6g} s, up to width "
+                f"{sizes.width} and cell capacity {sizes.cell_capacity}: the particles pack inside the chunk more "
+                "densely than at its ends (as a grain polygon with edges far shorter than dx can); try a smaller "
+                "time.chunk_steps", {"stop": "neighbour_overflow", "time": t, "reruns": reruns,
+                                     "width": int(sizes.width), "cell_capacity": int(sizes.cell_capacity)})
         if on_overflow is not None:
             on_overflow(np.nonzero(over)[0].tolist())
         sizes.reallocations += 1
+        reruns += 1
         (x0, a0), (x1, a1) = _rows(state.particles), _rows(new.particles)
         sizes.width, sizes.cell_capacity = sizes.search.regrown(new_nbrs, x0 + x1, a0 + a1)
         nbrs = allocate(state.particles)

@@ -74,6 +74,26 @@ def test_an_overflow_regrows_from_the_chunk_start_and_end_and_reruns_from_the_st
     np.testing.assert_array_equal(new.particles.x, state.particles.x + 1.0)
 
 
+def test_an_overflow_that_no_regrowth_clears_stops_the_run_in_one_line():
+    """A chunk that overflows at every size (its particles pack inside it, not at its ends) is rerun MAX_RERUNS
+    times, then stops with a SimulationError naming the time, the sizes reached and a remedy, instead of
+    growing (and recompiling) on."""
+    from awj_jax.errors import SimulationError
+    from awj_jax.host_driver import MAX_RERUNS
+
+    sizes = _Sizes()
+    advance, calls = _chunk([[True]])
+    state = SimpleNamespace(particles=_parts([[0.0, 0.0], [1.0, 0.0]], [True, True]), time=np.float32(2.5e-7))
+    with pytest.raises(SimulationError, match=r"overflowed in 12 reruns of the chunk from t = 2\.5e-07 s, up to "
+                                              r"width 96 and cell capacity 24: .* try a smaller time.chunk_steps") as e:
+        chunk_without_overflow(advance, sizes, lambda p: "lists", state, "lists0")
+    assert MAX_RERUNS == 12 and len(calls) == MAX_RERUNS + 1 and sizes.reallocations == MAX_RERUNS
+    assert "\n" not in str(e.value) and e.value.report["stop"] == "neighbour_overflow"
+    advance, calls = _chunk([[True]] * MAX_RERUNS + [[False]])  # clean at the last rerun: a result, no stop
+    chunk_without_overflow(advance, _Sizes(), lambda p: "lists", state, "lists0")
+    assert len(calls) == MAX_RERUNS + 1
+
+
 def test_a_batch_reads_its_members_flags_only_and_sizes_from_every_member():
     sizes = _Sizes()
     # 2 members and a padding copy: the copy's flag alone is not an overflow
