@@ -360,6 +360,23 @@ def analyse_dx(work: Path, dx: float, seeds, jet_half_width: float) -> dict:
     return out
 
 
+def probe_info(work: Path, rel: str) -> dict:
+    """A timing run stopped early (``--probe dx7um/paper-random_s1``): its sidecar and how far it got (the last
+    snapshot time of its .partial file against its t_end)."""
+    import h5py
+
+    rec = json.loads((work / f"{rel}.json").read_text())
+    t_end = float(next(o for o in rec["overrides"] if o.startswith("time.t_end=")).split("=", 1)[1])
+    partial = work / f"{rec['file']}.partial"
+    reached = None
+    if partial.is_file():
+        with h5py.File(partial, "r", locking=False) as f:
+            reached = max(float(g.attrs["time"]) for g in f["snapshots"].values())
+    rec.pop("stderr_tail", None)
+    return {**rec, "t_end_s": t_end, "simulated_s": reached,
+            "fraction_done": reached / t_end if reached is not None else None}
+
+
 def analyse_main(args) -> int:
     from machine import machine_info
 
@@ -386,10 +403,11 @@ def analyse_main(args) -> int:
            "verdict_rule": "per dx: holds if the whole 95 % t interval of the mean difference lies above the margin "
                            "(0.1 dx for lengths, 1 deg for the taper), contradicted if below -margin, else undecided; "
                            "overall: holds only if it holds at every dx",
-           "layout_check": layout_check(args.dx, args.seeds),
+           "layout_check": layout_check(list(args.dx) + [d for d in args.check_dx if d not in args.dx], args.seeds),
            "runs": runs, "total_wall_s": float(sum(walls)),
            "missing_runs": [f"{dx_folder(r['dx_m'])}/{run_name(r['layout'], r['seed'])}" for r in runs
                             if r.get("rc") != 0],
+           "probes": [probe_info(args.work, p) for p in args.probe],
            "by_dx": by_dx, "overall": overall}
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     figure(out, args.out.with_suffix(".png"))
@@ -464,6 +482,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="runs at once")
     ap.add_argument("--out", type=Path, default=RESULTS / "paper_claims.json")
     ap.add_argument("--note", default="", help="a note for the JSON (e.g. why this dx pair)")
+    ap.add_argument("--check-dx", type=float, nargs="*", default=[], help="more dx for the layout check only")
+    ap.add_argument("--probe", nargs="*", default=[], help="timing runs stopped early, e.g. dx7um/paper-random_s1")
     args = ap.parse_args(argv)
     if args.stage == "run":
         run_all(args.work, jobs_for(args.dx, args.seeds, args.layouts), args.jobs)
