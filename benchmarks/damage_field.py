@@ -41,6 +41,9 @@ from machine import load_average, machine_info  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results" / "damage_field.json"
 HEIGHT = 1.0e-4  # the scene's triangle: height [m] (size), tip down
 ARC = 16  # segments of the rounded tip's arc
+# the rounded tip's chunk: with the scene's 100 steps its lists overflow inside a chunk at every size
+# (awj_jax.host_driver.MAX_RERUNS stops it); 40 steps run through
+ROUNDED_CHUNK = 40
 
 
 def rounded_triangle(height: float, r: float, arc: int = ARC) -> np.ndarray:
@@ -72,7 +75,7 @@ def scene_of(dx: float, speed: float, r_tip: float, work: Path):
     if r_tip > 0:
         base, text = load_scene(removal.SCENE)
         y0 = base.grains[0].centres[0][1]
-        old = f'shape = "triangle"\nsize = {HEIGHT:.1e}\n'
+        old = 'shape = "triangle"\nsize = 1.0e-4\n'  # the scene's grain, HEIGHT as the file writes it
         if old not in text:
             raise SystemExit(f"{removal.SCENE}: its grain is no longer {old!r}; update damage_field.py")
         verts = rounded_triangle(HEIGHT, r_tip).tolist()
@@ -80,7 +83,8 @@ def scene_of(dx: float, speed: float, r_tip: float, work: Path):
         path.write_text(text.replace(old, f'shape = "polygon"\nvertices = {verts!r}\n'))
         source = str(path)
         overrides = [o for o in overrides if not o.startswith("grains[0].centres")]
-        overrides += ["grains[0].angles=[0.0]", f"grains[0].centres=[[0.0, {y0 - r_tip!r}]]"]
+        overrides += ["grains[0].angles=[0.0]", f"grains[0].centres=[[0.0, {y0 - r_tip!r}]]",
+                      f"time.chunk_steps={ROUNDED_CHUNK}"]
     return load_scene(source, tuple(overrides))[0], overrides, t_end
 
 
