@@ -88,7 +88,7 @@ def test_overrides_per_run():
 
 def test_committed_statistics_recompute():
     res = json.loads(RESULT.read_text())
-    assert "/work/" not in RESULT.read_text()
+    assert '"/' not in RESULT.read_text()  # no JSON string is an absolute path (one machine's)
     for key in res["by_dx"]:
         r = res["by_dx"][key]
         if "stats" not in r:
