@@ -201,7 +201,8 @@ def rollout_fn(scene, observables: dict, t_end: float | None = None, plan: Rollo
 
 
 def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = None,
-                        checkpoint: str = "step", levels: int = 2, margin: float = 1.2):
+                        checkpoint: str = "step", levels: int = 2, margin: float = 1.2,
+                        plan: RolloutPlan | None = None):
     """``f(params) -> {name: (B, ...)}``: the rollouts of the scene's random grain layouts of ``seeds`` (B,),
     vmapped over the members, as one differentiable function of the shared Params.
 
@@ -211,6 +212,8 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
     becomes a select, so every member's list is rebuilt every step (correct, slower than the batch runner).
     ``f.members``: the members' Built; ``f.plan``: one plan for all (the largest step count and buffers);
     ``f.member(params, b)``: member b alone, without the vmap (to compare a member's gradient with its share).
+    ``plan``: the plan to use (an earlier ``f.plan`` of the same scene, seeds and t_end) instead of planning
+    each member now (a host run each).
     """
     from awj_jax.batch import MEMBERS_AXIS, build_batch
 
@@ -226,10 +229,11 @@ def ensemble_rollout_fn(scene, seeds, observables: dict, t_end: float | None = N
         members.append(dataclasses.replace(
             built, model=alone, particles=jax.tree_util.tree_map(lambda a, b=b: a[b], batch.particles),
             area=np.concatenate([built.area, np.zeros(pad)]), block=np.concatenate([built.block, np.full(pad, -1)])))
-    plans = [plan_rollout(m, t_end, margin=margin) for m in members]
-    plan = RolloutPlan(t_end=t_end, n_steps=max(p.n_steps for p in plans), width=max(p.width for p in plans),
-                       cell_capacity=max(p.cell_capacity for p in plans),
-                       planned_steps=max(p.planned_steps for p in plans))
+    if plan is None:
+        plans = [plan_rollout(m, t_end, margin=margin) for m in members]
+        plan = RolloutPlan(t_end=t_end, n_steps=max(p.n_steps for p in plans), width=max(p.width for p in plans),
+                           cell_capacity=max(p.cell_capacity for p in plans),
+                           planned_steps=max(p.planned_steps for p in plans))
     search = model.search
     templates = search.allocate_batch([m.particles.x for m in members], actives=[m.particles.active for m in members],
                                       width=plan.width, cell_capacity=plan.cell_capacity)

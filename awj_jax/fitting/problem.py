@@ -115,8 +115,12 @@ class FitProblem:
     scatter: list | None = None  # per experiment, per datum: the ensemble's sampling error (set_scatter), or None
 
     @classmethod
-    def load(cls, spec: FitSpec, base: Path, plan: RolloutPlan | None = None, crater_columns=None) -> FitProblem:
-        checked = check_fit(spec, base)  # the JAX-free checks: paths, ranges, data (precheck.py)
+    def load(cls, spec: FitSpec, base: Path, plan: RolloutPlan | None = None, crater_columns=None,
+             checked=None) -> FitProblem:
+        """``plan``: the rollout's plan (an ensemble's too; default: planned now); ``checked``: the result of
+        :func:`~awj_jax.fitting.precheck.check_fit` of ``spec`` (default: checked now, its files read)."""
+        if checked is None:
+            checked = check_fit(spec, base)  # the JAX-free checks: paths, ranges, data (precheck.py)
         scene = checked.scene
         built = build(scene)
         paths = tuple(p.path for p in spec.parameters)
@@ -172,7 +176,8 @@ class FitProblem:
             return cls(spec=spec, scene=scene, built=built, space=space, paths=paths, theta0=theta0,
                        measured=measured, rollout=f, plan=f.plan)
         if spec.seeds:
-            ens = ensemble_rollout_fn(scene, spec.seeds, observables, t_end=t_end, checkpoint=spec.checkpoint)
+            ens = ensemble_rollout_fn(scene, spec.seeds, observables, t_end=t_end, checkpoint=spec.checkpoint,
+                                      plan=plan)
             return cls(spec=spec, scene=scene, built=ens.members[0], space=space, paths=paths, theta0=theta0,
                        measured=measured, rollout=_ensemble_mean(ens), plan=ens.plan)
         if plan is None:
@@ -195,8 +200,9 @@ class FitProblem:
         """(experiment parameter paths (K,), their values (E, K), data keys in order, per experiment a mask
         over the concatenated residuals of all data)."""
         exp_paths = tuple(sorted({k for e in self.spec.experiments + self.spec.predictions for k in e.params}))
-        values = np.array([[e.params.get(k, float(get_param(self.built.params, k))) for k in exp_paths]
-                           for e in self.spec.experiments], float).reshape(len(self.spec.experiments), -1)
+        values = np.array([[e.params[k] if k in e.params else float(get_param(self.built.params, k))
+                            for k in exp_paths] for e in self.spec.experiments], float)
+        values = values.reshape(len(self.spec.experiments), -1)
         keys, owner, sizes = [], [], []
         for i, e in enumerate(self.spec.experiments):
             for j in range(len(e.data)):
@@ -399,8 +405,9 @@ class FitProblem:
         """(values (K_pred, len(exp_paths)) of the held-out predictions' parameters, their output keys in order,
         the compiled forward-mode program: (u, vals) -> (d outputs / du (Q, P), (outputs (Q,), flags)))."""
         exp_paths = self._layout[0]
-        values = np.array([[pr.params.get(k, float(get_param(self.built.params, k))) for k in exp_paths]
-                           for pr in self.spec.predictions], float).reshape(len(self.spec.predictions), -1)
+        values = np.array([[pr.params[k] if k in pr.params else float(get_param(self.built.params, k))
+                            for k in exp_paths] for pr in self.spec.predictions], float)
+        values = values.reshape(len(self.spec.predictions), -1)
         keys = [f"p{k}:{j}" for k, pr in enumerate(self.spec.predictions) for j in range(len(pr.observables))]
 
         def outputs(u, vals):
@@ -437,7 +444,7 @@ class FitProblem:
 def _ensemble_mean(ens):
     """A rollout function whose observables are the means over the ensemble's B members (flags: any member),
     with ``sem``: per observable the standard error of that mean, std_b(y_b) / sqrt(B) (ddof 1; 0 for one
-    member), held out of differentiation."""
+    member), held out of differentiation. ``f.member(params, b)``: member b alone (the ensemble's)."""
     flags = ("overflow", "incomplete")
     members = len(ens.members)
 
@@ -452,6 +459,7 @@ def _ensemble_mean(ens):
         return mean
 
     f.plan = ens.plan
+    f.member = getattr(ens, "member", None)
     return f
 
 
