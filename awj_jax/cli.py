@@ -10,7 +10,7 @@
                    [--target-ci REL --metric NAME [--at-time T] [--min-seeds M]]
                                                            kerf statistics over N random layouts (or fewer:
                                                            until the 95 % interval of NAME's mean is +-REL)
-    awj fit FIT.toml [--set ...] [--out STEM] [--overwrite]   fit parameters to measured data (optax)
+    awj fit FIT.toml [--set ...] [--out STEM] [--overwrite] [--scheduler local:K]   fit parameters to measured data
 
 A run of a jet (a fluid block or grains) on a target (a role = "solid" block) also writes its kerf history (in the HDF5
 file and as <run>_kerf.csv, <run>_profiles.csv) and its figures (<run>_*.png; --no-plots skips them).
@@ -102,6 +102,9 @@ def _parser() -> argparse.ArgumentParser:
     ft.add_argument("--no-plots", action="store_true", help="do not write the figures")
     ft.add_argument("--quiet", action="store_true", help="no progress bar")
     ft.add_argument("--list", action="store_true", help="list the built-in fits")
+    ft.add_argument("--scheduler", metavar="SPEC", help="run each member of an ensemble fit (FIT.toml seeds) as a "
+                    "task of a dask.distributed cluster: local:K or tcp://HOST:PORT, as awj montecarlo; needs "
+                    "pip install 'awj_jax[distributed]'")
 
     pl = sub.add_parser("plot", help="write PNG figures of a run file")
     pl.add_argument("run", help="run HDF5 file")

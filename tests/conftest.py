@@ -41,6 +41,7 @@ HEAVY = (
     "tests/test_notebooks.py",
     "tests/test_indenter_impact.py::test_the_coarse_sph_crater_is_near_the_finite_elements",
     "tests/test_fitting.py::test_identical_twin_crater_recovers_what_the_data_constrain",
+    "tests/test_fitting_cluster.py::test_an_ensemble_fit_through_two_workers_equals_the_in_process_fit",
     "tests/test_rigid.py::test_grad_of_grain_position_matches_finite_differences",
     "tests/test_rigid.py::test_grain_in_water_conserves_momentum_and_energy",
     "tests/test_differentiable.py::test_short_cut_kerf_gradient_matches_finite_differences",

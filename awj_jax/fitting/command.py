@@ -4,7 +4,8 @@ Before JAX loads, in this order: the fit file (:func:`~awj_jax.fitting.spec.load
 ranges and data (:func:`~awj_jax.fitting.precheck.check_fit`), and every output file
 (:func:`~awj_jax.output_policy.claim`): <stem>.h5, .json, _loss.png, _data.png and _history.partial.json;
 an existing one is refused unless --overwrite (and a <stem>.h5 or .json that is not a fit's result is never
-replaced). Then the fit runs; the figures of a replaced fit that this one does not write again
+replaced); with ``--scheduler``, that dask's distributed is installed and the fit has ``seeds``
+(awj_jax.fitting.cluster). Then the fit runs; the figures of a replaced fit that this one does not write again
 (``--no-plots``, an interrupted fit) are removed once its results are written.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from awj_jax.output_policy import check_same_kind, claim
+from awj_jax.output_policy import GuardError, check_same_kind, claim
 
 
 def list_fits() -> None:
@@ -43,12 +44,31 @@ def cmd_fit(args) -> int:
         list_fits()
         return 0 if args.list else 2
     from awj_jax.fitting.precheck import check_fit
-    from awj_jax.fitting.spec import load_fit
+    from awj_jax.fitting.spec import NO_SEEDS, load_fit
 
+    scheduler = None
+    if getattr(args, "scheduler", None) is not None:
+        from awj_jax.montecarlo_dask import check_installed, parse_scheduler
+
+        scheduler = parse_scheduler(args.scheduler)
+        check_installed()
     spec, base = load_fit(args.fit, args.overrides)  # a bad fit file is an error before JAX loads
+    if scheduler is not None and not spec.seeds:
+        raise GuardError(NO_SEEDS)
     checked = check_fit(spec, base)
     stem = Path(args.out) if args.out else Path("fits") / spec.name
     existing = claim_outputs(stem, args.overwrite)
+    if scheduler is not None:
+        from awj_jax.montecarlo_dask import check_workers, open_client
+
+        with open_client(scheduler) as client:  # (a tcp:// scheduler that does not answer: before JAX loads)
+            check_workers(client)
+            return _fit(args, spec, base, checked, stem, existing, client)
+    return _fit(args, spec, base, checked, stem, existing, None)
+
+
+def _fit(args, spec, base, checked, stem, existing, client) -> int:
+    """The fit itself (JAX loads here), its summary printed."""
     # JAX loads from here on, the cache first (compile_cache)
     from awj_jax import compile_cache
 
@@ -61,7 +81,7 @@ def cmd_fit(args) -> int:
     names = outputs(stem)
     before = _stamp(names["hdf5"])
     try:
-        res = run_fit(spec, out=stem, progress=not args.quiet, plots=not args.no_plots, base=base)
+        res = run_fit(spec, out=stem, progress=not args.quiet, plots=not args.no_plots, base=base, client=client)
     except KeyboardInterrupt:  # stopped in the loop: the result so far is written, without figures
         if _stamp(names["hdf5"]) != before:
             _remove_stale(existing, names)

@@ -9,12 +9,12 @@ import numpy as np
 from awj_jax.fitting import identify, report
 from awj_jax.fitting.optimise import minimise
 from awj_jax.fitting.problem import FitProblem
-from awj_jax.fitting.spec import FitSpec, load_fit
+from awj_jax.fitting.spec import NO_SEEDS, FitSpec, load_fit
 from awj_jax.fitting.uncertainty import gauss_newton
 
 
 def run_fit(fit, overrides=(), out: str | Path | None = None, progress: bool = True, plots: bool = True,
-            problem: FitProblem | None = None, base: str | Path = ".") -> dict:
+            problem: FitProblem | None = None, base: str | Path = ".", client=None) -> dict:
     """Run the fit ``fit`` (a FIT.toml path, a built-in fit name, or a FitSpec whose relative paths start at
     ``base``); returns the result dict (report.result_dict).
 
@@ -25,8 +25,17 @@ def run_fit(fit, overrides=(), out: str | Path | None = None, progress: bool = T
         spec, base = fit, Path(base)
     else:
         spec, base = load_fit(fit, overrides)
+    if client is not None and not spec.seeds:
+        from awj_jax.output_policy import GuardError
+
+        raise GuardError(NO_SEEDS)
     if problem is None:
         problem = FitProblem.load(spec, base)
+    if client is not None:
+        from awj_jax.fitting.cluster import ClusterProblem
+
+        if not isinstance(problem, ClusterProblem):
+            problem = ClusterProblem.of(problem, client)
     stem = Path(out) if out is not None else Path("fits") / spec.name
     bar = _progress(spec.iterations) if progress else None
 

@@ -29,6 +29,8 @@ OBSERVABLES = ("bar_length", "bar_face_diameter", "bar_diameter_at", "bar_radius
                "surface_profile", "crater_depth", "eroded_mass")
 PROFILE_OBSERVABLES = ("bar_radius", "bar_radius_smooth", "surface_profile")
 _KIND = {"eroded_mass": "mass per length"}  # every other observable is a length
+NO_SEEDS = ("--scheduler spreads the members of an ensemble fit over a cluster, and this fit has no seeds: give "
+            "FIT.toml seeds = [...] (its grain layouts), or run it without --scheduler")  # (awj_jax.fitting.cluster)
 
 
 @dataclasses.dataclass(frozen=True)
