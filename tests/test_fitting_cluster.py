@@ -99,6 +99,11 @@ def _toy_row(space, b, u, vals, jacobian):
             "flags": {k: np.asarray(o[k]) for k in ("overflow", "incomplete", "time")}}
 
 
+def _cached_task(key, payload, b, u, rows, jacobian, compile_cache=False):
+    CALLS.append(("compile_cache", compile_cache))
+    return _toy_task(key, payload, b, u, rows, jacobian)
+
+
 def _raising_task(key, payload, b, u, rows, jacobian):
     CALLS.append((b, jacobian))
     if b == 1:
@@ -152,7 +157,8 @@ def test_the_clients_sums_of_the_members_equal_the_in_process_ensemble(x64):
     LocalCluster: the loss, its gradient (in process: reverse mode through the vmapped mean), the loss of the
     forward runs, the residuals and their Jacobian, the seed scatter, the predictions and the held-out
     prediction with its Jacobian equal the in-process ones to rtol 1e-12 (float64); one task per member per
-    evaluation, the experiments in it. A task that keeps raising is run RETRIES + 1 times and stops the fit
+    evaluation, the experiments in it; the workers are asked to use the compilation cache when the client has
+    it. A task that keeps raising is run RETRIES + 1 times and stops the fit
     with one line naming the member and its seed."""
     from distributed import Client, LocalCluster
 
@@ -184,6 +190,10 @@ def test_the_clients_sums_of_the_members_equal_the_in_process_ensemble(x64):
         ((y1, j1),), ((y0, j0),) = cp.held_out(u), problem.held_out(u)
         np.testing.assert_allclose(y1, y0, rtol=1e-12)
         np.testing.assert_allclose(j1, j0, rtol=1e-12)
+        cached = cluster.ClusterProblem.of(problem, client, task=_cached_task, compile_cache=True)
+        cached.payload = cp.payload
+        CALLS.clear()
+        assert cached.value(u) == cp.value(u) and CALLS.count(("compile_cache", True)) == len(W)  # (one round)
         bad = cluster.ClusterProblem.of(problem, client, task=_raising_task)
         bad.payload = cp.payload
         CALLS.clear()

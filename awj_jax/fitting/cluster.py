@@ -9,7 +9,9 @@ as numpy arrays. The worker rolls that member out alone (``ensemble_rollout_fn``
 ensemble's plan, shipped from the client, and its padding) for every row and returns the observables and
 flags, and with ``jacobian`` the observables' Jacobian in u by forward mode. It builds the scene and the
 compiled programs once per worker process (kept by a key of the scene, seeds, data coordinates and plan),
-so later iterations compile nothing; one program serves every member (its index is traced).
+so later iterations compile nothing; one program serves every member (its index is traced). Where the
+client has the persistent compilation cache (``awj fit``: :mod:`awj_jax.compile_cache`), the workers
+enable it too, as Monte Carlo's do.
 
 The client averages the members in seed order as the in-process ensemble mean does (mean, ``sem``, flags
 any, time min), and forms from the means the residuals and the loss as :class:`FitProblem` does, the
@@ -82,11 +84,18 @@ def _worker_problem(key: str, payload: tuple):
     return hit
 
 
-def member_task(key: str, payload: tuple, b: int, u, rows, jacobian: bool) -> list[dict]:
+def member_task(key: str, payload: tuple, b: int, u, rows, jacobian: bool, compile_cache: bool = False) -> list[dict]:
     """One task: member ``b`` (an index into the fit's seeds) at u (P,) for each row of ``rows`` (N, K) of
     experiment parameter values. Per row {"y": {observable: array}, "jac": {observable: d y / du} or None,
-    "flags": {overflow, incomplete, time}}, numpy arrays."""
+    "flags": {overflow, incomplete, time}}, numpy arrays. ``compile_cache``: enable the persistent compilation
+    cache of :mod:`awj_jax.compile_cache` in this worker (as the client has it), so that a restarted worker
+    loads its programs instead of compiling them."""
     from awj_jax import precision
+
+    if compile_cache:
+        from awj_jax import compile_cache as cache
+
+        cache.enable()
     from awj_jax.montecarlo_dask import _scene
 
     with precision.scope(_scene(payload[1]).discretisation.precision):  # (the scene parsed once per process)
@@ -113,25 +122,29 @@ class ClusterProblem(FitProblem):
     key: str = ""
     retries: int = RETRIES
     task: object = member_task
+    compile_cache: bool = False
 
     @classmethod
-    def of(cls, problem: FitProblem, client, crater_columns=None, retries: int = RETRIES,
-           task=member_task) -> ClusterProblem:
+    def of(cls, problem: FitProblem, client, crater_columns=None, retries: int = RETRIES, task=member_task,
+           compile_cache: bool = False) -> ClusterProblem:
         """``problem`` (loaded in this process, with ``crater_columns``) on ``client``'s cluster; it shares its
-        measured data. A GuardError (:data:`NO_SEEDS`) without an ensemble."""
+        measured data. ``task``: what each task runs (the signature and result of :func:`member_task`);
+        ``compile_cache``: its argument. A GuardError (:data:`NO_SEEDS`) without an ensemble."""
         if not problem.spec.seeds:
             raise GuardError(NO_SEEDS)
         payload = _payload(problem, crater_columns)
         key = hashlib.sha256(pickle.dumps(payload)).hexdigest()[:16]
         fields = {f.name: getattr(problem, f.name) for f in dataclasses.fields(FitProblem)}
-        return cls(**fields, client=client, payload=payload, key=key, retries=retries, task=task)
+        return cls(**fields, client=client, payload=payload, key=key, retries=retries, task=task,
+                   compile_cache=compile_cache)
 
     def _members(self, u, rows, jacobian: bool) -> list[tuple[dict, dict | None]]:
         """Per row of ``rows``: (the ensemble's output at u, as the in-process ensemble mean gives it, and the
         mean Jacobian of its observables, or None), from one task per member, averaged in seed order."""
         u, rows = np.asarray(u), np.asarray(rows).reshape(len(rows), -1)
+        extra = {"compile_cache": True} if self.compile_cache else {}
         futures = [self.client.submit(self.task, self.key, self.payload, b, u, rows, jacobian, retries=self.retries,
-                                      pure=False) for b in range(len(self.spec.seeds))]
+                                      pure=False, **extra) for b in range(len(self.spec.seeds))]
         try:
             done = []
             for b, fut in enumerate(futures):
@@ -164,6 +177,17 @@ class ClusterProblem(FitProblem):
         o = self._members(u, [vals], False)[0][0]
         self._check({k: o[k] for k in FLAGS})
         return o
+
+    def value(self, u):
+        """Loss at u from forward runs only (the line search's): one round of tasks for every experiment."""
+        _, values, _, masks = self._layout
+        total = float(self._compiled["prior_vg"](jnp.asarray(u))[0])
+        data, sigmas = self._data(), self._sigmas()
+        for (o, _), mask in zip(self._members(u, values, False), masks):
+            self._check({k: o[k] for k in FLAGS})
+            r = np.asarray(self._residuals_of(o, data, sigmas))
+            total += 0.5 * float(np.sum(mask * r * r))
+        return total
 
     def _residual_jacobian(self, jac, sigmas):
         """(R_data, P) d residuals / du of every datum from the observables' Jacobian ``jac``."""

@@ -72,7 +72,7 @@ def _fit(args, spec, base, checked, stem, existing, client) -> int:
     # JAX loads from here on, the cache first (compile_cache)
     from awj_jax import compile_cache
 
-    compile_cache.enable()
+    cache = compile_cache.enable()  # (the workers of a --scheduler fit too)
     from awj_jax import precision
     from awj_jax.fitting.report import outputs
     from awj_jax.fitting.run import run_fit
@@ -81,7 +81,8 @@ def _fit(args, spec, base, checked, stem, existing, client) -> int:
     names = outputs(stem)
     before = _stamp(names["hdf5"])
     try:
-        res = run_fit(spec, out=stem, progress=not args.quiet, plots=not args.no_plots, base=base, client=client)
+        res = run_fit(spec, out=stem, progress=not args.quiet, plots=not args.no_plots, base=base, client=client,
+                      compile_cache=cache is not None)
     except KeyboardInterrupt:  # stopped in the loop: the result so far is written, without figures
         if _stamp(names["hdf5"]) != before:
             _remove_stale(existing, names)

@@ -14,7 +14,8 @@ from awj_jax.fitting.uncertainty import gauss_newton
 
 
 def run_fit(fit, overrides=(), out: str | Path | None = None, progress: bool = True, plots: bool = True,
-            problem: FitProblem | None = None, base: str | Path = ".", client=None) -> dict:
+            problem: FitProblem | None = None, base: str | Path = ".", client=None,
+            compile_cache: bool = False) -> dict:
     """Run the fit ``fit`` (a FIT.toml path, a built-in fit name, or a FitSpec whose relative paths start at
     ``base``); returns the result dict (report.result_dict).
 
@@ -35,7 +36,7 @@ def run_fit(fit, overrides=(), out: str | Path | None = None, progress: bool = T
         from awj_jax.fitting.cluster import ClusterProblem
 
         if not isinstance(problem, ClusterProblem):
-            problem = ClusterProblem.of(problem, client)
+            problem = ClusterProblem.of(problem, client, compile_cache=compile_cache)
     stem = Path(out) if out is not None else Path("fits") / spec.name
     bar = _progress(spec.iterations) if progress else None
 
