@@ -34,7 +34,7 @@ look it up, so that an example costs milliseconds instead of a compile: ``awj_ja
 the snapshots of one real zero-step run of the scene through the real :class:`awj_jax.io.RunWriter`, calling
 the command's ``before_commit`` as the real one does), ``awj_jax.montecarlo.monte_carlo`` (stores made-up kerf
 samples for the seeds not yet done, through montecarlo's own file functions), ``awj_jax.fitting.run.FitProblem``
-(the quadratic stand-in problem of tests/test_cli.py) and ``awj_jax.validation.run_case`` (a passing
+(the quadratic stand-in problem of tests/test_cli_fit.py) and ``awj_jax.validation.run_case`` (a passing
 CaseResult). Each stand-in first records that the work was reached and checks that no file changed before it
 (the checks wrote nothing); drawn at random, it then either stops with a sentinel exception (the work failed:
 no file may have changed) or writes its outputs. The run file of the fixture is the scene's initial particles
@@ -58,7 +58,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_cli import FIT, _StandInProblem
+from test_cli_fit import FIT, _StandInProblem
 
 from awj_jax import output_policy as policy
 from awj_jax.cli import main
