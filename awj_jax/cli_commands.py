@@ -76,7 +76,7 @@ def cmd_validate(args) -> int:
     if args.markdown:
         check_markdown(args.markdown)  # before hours of cases
     from awj_jax import precision
-    from awj_jax.validation import run_case, write_markdown
+    from awj_jax.validation import RECORD_FIELDS, run_case, write_markdown
 
     precision.switch_on(precision.requested(args.overrides))  # --set asks float64 of every case
 
@@ -84,12 +84,8 @@ def cmd_validate(args) -> int:
     for name in names:
         r = run_case(name, args.overrides)
         results.append(r)
-        if args.json:
-            d = {k: getattr(r, k) for k in ("case", "metric", "measured", "reference", "tolerance",
-                                             "rel_error", "passed", "particles", "steps", "wall_s", "kind")}
-            d["units"] = r.units
-            d["details"] = r.details
-            print(json.dumps(d))
+        if args.json:  # one record, as --table reads it back
+            print(json.dumps({k: getattr(r, k) for k in RECORD_FIELDS}))
         else:
             print(r.summary())
     if args.markdown:

@@ -39,6 +39,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import machine_info  # noqa: E402
 
+from awj_jax import atomic  # noqa: E402
+
 RESULTS = Path(__file__).resolve().parent / "results" / "crater.json"
 DX_OF = {16: 7.2e-6, 24: 4.8e-6, 32: 3.6e-6, 48: 2.4e-6}  # the scene's dx at each nominal s/dx
 FIGURES = ("crater_depth_m", "residual_crater_depth_m", "rebound_speed", "spin")
@@ -261,9 +263,7 @@ def main(argv=None) -> int:
         cyl["comparison"] = comparison(cyl["sph"], cyl["fem_same_block"])
         for probe in cyl.get("probes", {}).values():
             probe["comparison"] = comparison(probe, cyl["fem_same_block"])
-    tmp = out.with_suffix(".json.part")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(out)
+    atomic.write_text(out, json.dumps(doc, indent=1) + "\n")
     print(f"wrote {out}")
     return 0
 

@@ -38,6 +38,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import load_average, machine_info  # noqa: E402
 
+from awj_jax import atomic  # noqa: E402
+
 RESULTS = Path(__file__).resolve().parent / "results" / "damage_field.json"
 HEIGHT = 1.0e-4  # the scene's triangle: height [m] (size), tip down
 ARC = 16  # segments of the rounded tip's arc
@@ -90,13 +92,12 @@ def scene_of(dx: float, speed: float, r_tip: float, work: Path):
 
 def field_run(dx: float, speed: float, r_tip: float, work: str) -> dict:
     """One impact to removal.py's end time; the target's strain and damage at the end (module docstring)."""
+    import removal
+
     from awj_jax import compile_cache
 
     compile_cache.enable()
-    from awj_jax.erosion import REMOVED
-    from awj_jax.kerf_history import connected_mask, target_mask, target_masses
     from awj_jax.simulate import prepare
-    from awj_jax.snapshot import snapshot_fields
 
     scene, overrides, t_end = scene_of(dx, speed, r_tip, Path(work))
     prep = prepare(scene)
@@ -111,17 +112,13 @@ def field_run(dx: float, speed: float, r_tip: float, work: str) -> dict:
     area = np.asarray(p.mass, np.float64)[tgt] / np.asarray(p.rho, np.float64)[tgt]
     eps = np.asarray(p.solid.eps_p, np.float64)[tgt]
     dmg = np.minimum(np.asarray(p.solid.damage, np.float64)[tgt], 1.0)
-    snap = snapshot_fields(res.state, built.origin)
-    tm = target_mask(snap, solid)
-    parts = dict(zip(("mass_connected", "mass_detached", "mass_eroded", "mass_outflow"),
-                     target_masses(snap, tm, connected_mask(snap, tm, dx))))
     return {"dx": dx, "speed": speed, "tip_radius": r_tip, "t_end": t_end, "overrides": overrides,
             "particles": int(p.n), "steps": int(res.steps), "wall_s": wall,
             "eps_p_max": float(eps.max()), "eps_p_integral_m2": float((eps * area).sum()),
             "area_eps_p_above_m2": {str(c): float(area[eps > c].sum()) for c in (0.05, 0.1, 0.2)},
             "damage_max": float(dmg.max()), "damage_integral_m2": float((dmg * area).sum()),
             "failed": int(np.asarray(p.solid.failed)[tgt].sum()),
-            "removed_kg_m": float(sum(parts[k] for k in REMOVED))}
+            "removed_kg_m": float(removal.removed_masses(res.state, built.origin, solid, dx)["removed"])}
 
 
 def cached_run(dx: float, speed: float, r_tip: float, work: Path) -> dict:
@@ -135,9 +132,10 @@ def cached_run(dx: float, speed: float, r_tip: float, work: Path) -> dict:
         proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
         if proc.returncode:
             raise SystemExit(f"dx {dx:g}, {speed:g} m/s, tip radius {r_tip:g}: the run failed\n{proc.stderr[-2000:]}")
-        doc = json.loads(Path(str(path) + ".part").read_text()) | {"load_before": load0, "load_after": load_average()}
-        Path(str(path) + ".part").write_text(json.dumps(doc))
-        Path(str(path) + ".part").replace(path)
+        part = Path(str(path) + ".part")
+        doc = json.loads(part.read_text()) | {"load_before": load0, "load_after": load_average()}
+        atomic.write_text(path, json.dumps(doc))
+        part.unlink()
     return json.loads(path.read_text())
 
 
@@ -174,13 +172,10 @@ def main(argv=None) -> int:
             print(f"tip radius {r_tip * 1e6:g} um, dx {dx * 1e6:g} um: eps_p max {r['eps_p_max']:.3f}, integral "
                   f"{r['eps_p_integral_m2'] * 1e12:.1f} um^2, damage max {r['damage_max']:.3f}, failed {r['failed']}, "
                   f"removed {r['removed_kg_m'] * 1e6:.3f} mg/m ({r['wall_s']:.0f} s)", flush=True)
-            runs.append({k: v for k, v in r.items()})
+            runs.append(r)
         doc["tips"][f"{r_tip:g}"] = {"runs": runs, **{k: trend(runs, k) for k in (
             "eps_p_max", "eps_p_integral_m2", "damage_max", "damage_integral_m2", "removed_kg_m")}}
-    out = Path(args.out)
-    tmp = out.with_suffix(".json.part")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(out)
+    out = atomic.write_text(args.out, json.dumps(doc, indent=1) + "\n")
     print(f"wrote {out}")
     return 0
 

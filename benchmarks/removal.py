@@ -118,6 +118,21 @@ def scene_overrides(dx: float, speed: float, offset: float, t_end: float) -> tup
             f"grains[0].centres=[[{offset * dx!r}, {y0!r}]]", f"time.t_end={t_end!r}", *clamp)
 
 
+def removed_masses(state, origin, solid, dx: float) -> dict:
+    """The target's mass partition of ``state`` (kerf_history's rule: the intact target connected to the held body)
+    {"mass_connected", "mass_detached", "mass_eroded", "mass_outflow", "removed"} [kg/m], "removed" the sum of
+    erosion.REMOVED. ``solid`` (N,) the model's solid kinds, ``origin`` the domain's lower corner."""
+    from awj_jax.erosion import REMOVED
+    from awj_jax.kerf_history import connected_mask, target_mask, target_masses
+    from awj_jax.snapshot import snapshot_fields
+
+    snap = snapshot_fields(state, origin)
+    tgt = target_mask(snap, solid)
+    parts = dict(zip(("mass_connected", "mass_detached", "mass_eroded", "mass_outflow"),
+                     target_masses(snap, tgt, connected_mask(snap, tgt, dx))))
+    return parts | {"removed": sum(parts[k] for k in REMOVED)}
+
+
 def removal_run(dx: float, speed: float, offset: float, t_end: float, samples: int = SAMPLES) -> dict:
     """One impact: the removed target mass (erosion.REMOVED of kerf_history's partition) at ``samples`` times,
     the grain's velocity, the particles, steps, wall time and the block spacings against dx."""
@@ -127,13 +142,10 @@ def removal_run(dx: float, speed: float, offset: float, t_end: float, samples: i
 
     compile_cache.enable()
     from awj_jax.config import load_scene
-    from awj_jax.erosion import REMOVED
-    from awj_jax.kerf_history import connected_mask, target_mask, target_masses
     from awj_jax.lattice import SPACING_WARN, LatticeWarning, block_spacing, spacing_deviations
     from awj_jax.materials import resolve
     from awj_jax.scene_grains import grain_shape
     from awj_jax.simulate import prepare
-    from awj_jax.snapshot import snapshot_fields
     from awj_jax.validation import joined_diagnostics, run_in_pieces
 
     overrides = scene_overrides(dx, speed, offset, t_end)
@@ -153,11 +165,7 @@ def removal_run(dx: float, speed: float, offset: float, t_end: float, samples: i
     start, nbrs = prep.start()
 
     def removed(st) -> dict:
-        snap = snapshot_fields(st, built.origin)
-        tgt = target_mask(snap, solid)
-        parts = dict(zip(("mass_connected", "mass_detached", "mass_eroded", "mass_outflow"),
-                         target_masses(snap, tgt, connected_mask(snap, tgt, dx))))
-        return parts | {"removed": sum(parts[k] for k in REMOVED)}
+        return removed_masses(st, built.origin, solid, dx)
 
     first = removed(start)
     series = {k: [v] for k, v in first.items()} | {"time": [0.0], "grain_vy": [-speed]}

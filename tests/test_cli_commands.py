@@ -69,10 +69,10 @@ def test_validate_markdown_replaces_only_between_the_markers_and_creates_a_new_f
 def _record(name, **kw):
     import json
 
+    from awj_jax.validation import RECORD_FIELDS
+
     r = _result(name)
-    d = {f: getattr(r, f) for f in ("case", "metric", "measured", "reference", "tolerance", "rel_error", "passed",
-                                   "particles", "steps", "wall_s", "kind", "units", "details")}
-    return json.dumps(d | kw)
+    return json.dumps({f: getattr(r, f) for f in RECORD_FIELDS} | kw)
 
 
 def test_validate_table_writes_the_last_record_of_every_case_in_registry_order_and_runs_nothing(d, capsys,

@@ -34,6 +34,7 @@ import numpy as np
 from awj_jax.config import load_scene
 from awj_jax.crater_metrics import crater_metrics, rebound_depth
 from awj_jax.profile import surface_profile
+from awj_jax.schema import ConfigError
 from awj_jax.simulate import prepare
 from awj_jax.validation import Case, CaseResult, joined_diagnostics, run_in_pieces
 
@@ -243,8 +244,6 @@ def run_case(overrides=()) -> CaseResult:
     for key in ("speed", "speed_fast"):
         speed = float(scene.case[key])
         if speed not in FEM_REFERENCE:
-            from awj_jax.schema import ConfigError
-
             raise ConfigError(f"case.{key} = {speed:g} m/s has no finite-element reference: the case compares at "
                               f"{', '.join(f'{v:g}' for v in FEM_REFERENCE)} m/s")
         out = run_cylinder(dx, speed, overrides)
